@@ -1,0 +1,39 @@
+# OctaWave developer commands. `make demo` sets everything up and runs the demo; `make test` tests.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+VENV42 := .venv42
+
+.PHONY: demo test test-main test-42 build bench clean
+
+$(VENV)/.installed: requirements.txt
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV)/bin/python -m pip install --quiet -r requirements.txt
+	touch $@
+
+$(VENV42)/.installed: requirements-blender42.txt
+	test -x $(VENV42)/bin/python || $(PYTHON) -m venv $(VENV42)
+	$(VENV42)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV42)/bin/python -m pip install --quiet -r requirements-blender42.txt
+	touch $@
+
+demo: $(VENV)/.installed
+	$(VENV)/bin/python -m headless demo
+
+# The whole suite: Blender 5.0 module, then the Blender 4.2 LTS module (the manifest's floor).
+test: test-main test-42
+
+test-main: $(VENV)/.installed
+	$(VENV)/bin/python -m pytest -q
+
+test-42: $(VENV42)/.installed
+	$(VENV42)/bin/python -m pytest -q
+
+build: $(VENV)/.installed
+	$(VENV)/bin/python tools/build_extension.py
+
+bench: $(VENV)/.installed
+	$(VENV)/bin/python -m headless.bench
+
+clean:
+	rm -rf build out

@@ -1,0 +1,107 @@
+"""Mesh data ↔ numpy arrays, always through ``foreach_get``/``foreach_set``."""
+
+import numpy as np
+
+
+def vertex_positions(mesh):
+    """Local vertex coordinates of a mesh datablock, ``(n, 3) float64``."""
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3).astype(np.float64)
+
+
+def triangles(mesh):
+    """Blender's loop triangles of a mesh, ``(m, 3) int64``, in the mesh's vertex indices."""
+    mesh.calc_loop_triangles()
+    tris = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", tris)
+    return tris.reshape(-1, 3).astype(np.int64)
+
+
+def mesh_arrays(obj, depsgraph=None):
+    """Vertices and triangles of a mesh object in its local coordinates.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        A mesh object.
+    depsgraph : bpy.types.Depsgraph or None
+        When given, the evaluated mesh (modifiers, shape keys applied); otherwise the base
+        mesh datablock.
+
+    Returns
+    -------
+    V : (n, 3) float64
+    F : (m, 3) int64
+    """
+    if depsgraph is None:
+        return vertex_positions(obj.data), triangles(obj.data)
+    evaluated = obj.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    try:
+        return vertex_positions(mesh), triangles(mesh)
+    finally:
+        evaluated.to_mesh_clear()
+
+
+def shape_key_positions(key_block):
+    """Coordinates stored in a shape key, ``(n, 3) float64``."""
+    co = np.empty(len(key_block.points) * 3, dtype=np.float32)
+    key_block.points.foreach_get("co", co)
+    return co.reshape(-1, 3).astype(np.float64)
+
+
+def write_shape_key(obj, name, positions):
+    """Create or replace the shape key ``name`` with ``positions`` ``(n, 3)``; value 0.
+
+    Adds a ``Basis`` first when the object has no shape keys. Returns the key block.
+    """
+    if obj.data.shape_keys is None:
+        obj.shape_key_add(name="Basis", from_mix=False)
+    block = obj.data.shape_keys.key_blocks.get(name)
+    if block is None:
+        block = obj.shape_key_add(name=name, from_mix=False)
+    block.points.foreach_set("co", np.asarray(positions, dtype=np.float32).ravel())
+    block.value = 0.0  # keys created in Blender 5.0 start at 1.0
+    obj.data.update()
+    return block
+
+
+def write_point_vectors(mesh, name, vectors):
+    """Create or replace the point attribute ``name`` (FLOAT_VECTOR) with ``(n, 3)`` values."""
+    existing = mesh.attributes.get(name)
+    if existing is not None:
+        mesh.attributes.remove(existing)
+    attribute = mesh.attributes.new(name=name, type="FLOAT_VECTOR", domain="POINT")
+    attribute.data.foreach_set("vector", np.asarray(vectors, dtype=np.float32).ravel())
+    mesh.update()
+    return attribute
+
+
+def read_point_vectors(mesh, name):
+    """The point attribute ``name`` as ``(n, 3) float64``, or None when the mesh has none."""
+    attribute = mesh.attributes.get(name)
+    if attribute is None or attribute.domain != "POINT" or attribute.data_type != "FLOAT_VECTOR":
+        return None
+    values = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    attribute.data.foreach_get("vector", values)
+    return values.reshape(-1, 3).astype(np.float64)
+
+
+def new_mesh_object(context, name, V, F):
+    """Link a new mesh object built from ``V`` (n, 3) and triangles ``F`` (m, 3)."""
+    import bpy
+
+    V = np.asarray(V, dtype=np.float32)
+    F = np.asarray(F, dtype=np.int32)
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(V))
+    mesh.vertices.foreach_set("co", V.ravel())
+    mesh.loops.add(F.size)
+    mesh.loops.foreach_set("vertex_index", F.ravel())
+    mesh.polygons.add(len(F))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, F.size, 3, dtype=np.int32))
+    mesh.update()
+    obj = bpy.data.objects.new(name, mesh)
+    context.collection.objects.link(obj)
+    return obj

@@ -1,0 +1,155 @@
+"""Combinatorial structure of a triangle mesh: edges, boundary loops, vertex fans.
+
+Everything here is vectorized over faces; no Python loop visits a vertex.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+
+@dataclass
+class EdgeTable:
+    """Undirected edges of a triangle mesh.
+
+    Attributes
+    ----------
+    edges : (e, 2) int64
+        Unique undirected edges, smaller index first.
+    face_edge : (m, 3) int64
+        Edge index of face corner-edge ``(F[:, k], F[:, (k+1) % 3])``.
+    counts : (e,) int64
+        Number of faces incident to each edge.
+    directed_dupes : int
+        Directed half-edges that occur more than once (inconsistent orientation).
+    """
+
+    edges: np.ndarray
+    face_edge: np.ndarray
+    counts: np.ndarray
+    directed_dupes: int
+
+
+def half_edges(F):
+    """Directed half-edges of every face.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+        Triangles.
+
+    Returns
+    -------
+    H : (3m, 2) int64
+        Half-edge ``(F[f, k], F[f, k+1])`` at row ``3f + k``.
+    """
+    F = np.asarray(F, dtype=np.int64)
+    return np.stack([F, np.roll(F, -1, axis=1)], axis=2).reshape(-1, 2)
+
+
+def edge_table(F):
+    """Build the undirected edge table of ``F`` (see :class:`EdgeTable`)."""
+    F = np.asarray(F, dtype=np.int64)
+    H = half_edges(F)
+    n = int(F.max()) + 1
+    # 1-D integer keys: np.unique on rows (axis=0) is many times slower.
+    lo, hi = H.min(axis=1), H.max(axis=1)
+    keys, inverse, counts = np.unique(lo * n + hi, return_inverse=True, return_counts=True)
+    _, directed_counts = np.unique(H[:, 0] * n + H[:, 1], return_counts=True)
+    return EdgeTable(
+        edges=np.stack([keys // n, keys % n], axis=1),
+        face_edge=inverse.reshape(-1, 3),
+        counts=counts,
+        directed_dupes=int(np.sum(directed_counts - 1)),
+    )
+
+
+def component_labels(n, F):
+    """Connected components of the vertices used by ``F``.
+
+    Returns
+    -------
+    count : int
+        Components among referenced vertices (unreferenced vertices are not counted).
+    labels : (n,) int
+        Component label per vertex.
+    """
+    H = half_edges(F)
+    A = sp.coo_matrix((np.ones(len(H)), (H[:, 0], H[:, 1])), shape=(n, n))
+    _, labels = connected_components(A, directed=False)
+    used = np.zeros(n, dtype=bool)
+    used[np.asarray(F).ravel()] = True
+    return len(np.unique(labels[used])), labels
+
+
+def boundary_half_edges(F):
+    """Half-edges whose twin is missing, i.e. the boundary, oriented as in their face.
+
+    Returns
+    -------
+    B : (b, 2) int64
+    """
+    H = half_edges(F)
+    n = int(H.max()) + 1 if len(H) else 0
+    key = H[:, 0] * n + H[:, 1]
+    twin = H[:, 1] * n + H[:, 0]
+    return H[~np.isin(twin, key)]
+
+
+def boundary_loops(n, F):
+    """Label the boundary half-edges by the loop they belong to.
+
+    Returns
+    -------
+    B : (b, 2) int64
+        Boundary half-edges.
+    loop : (b,) int64
+        Loop index of each half-edge, ``0 .. loops-1``.
+    """
+    B = boundary_half_edges(F)
+    if len(B) == 0:
+        return B, np.zeros(0, dtype=np.int64)
+    A = sp.coo_matrix((np.ones(len(B)), (B[:, 0], B[:, 1])), shape=(n, n))
+    _, labels = connected_components(A, directed=False)
+    _, loop = np.unique(labels[B[:, 0]], return_inverse=True)
+    return B, loop.astype(np.int64)
+
+
+def vertex_fan_counts(n, F, table=None):
+    """Number of separate face fans around each vertex.
+
+    Two corners of the same vertex belong to one fan when their faces share an edge
+    through that vertex and that edge has exactly two faces. A manifold vertex has one fan.
+
+    Returns
+    -------
+    fans : (n,) int64
+        0 for unreferenced vertices.
+    """
+    F = np.asarray(F, dtype=np.int64)
+    m = len(F)
+    table = table or edge_table(F)
+    corner_vertex = F.ravel()
+    # Corner ids: face f corner k -> 3f + k. Edge k of a face joins corners k and k+1.
+    corner_a = np.arange(3 * m)
+    corner_b = (np.arange(m)[:, None] * 3 + (np.arange(3)[None, :] + 1) % 3).ravel()
+    edge_id = table.face_edge.ravel()
+    manifold = table.counts[edge_id] == 2
+    order = np.argsort(edge_id[manifold], kind="stable")
+    ea, eb, ev = corner_a[manifold][order], corner_b[manifold][order], edge_id[manifold][order]
+    # Each manifold edge now appears as two consecutive rows (one per face).
+    first, second = slice(0, None, 2), slice(1, None, 2)
+    assert np.array_equal(ev[first], ev[second])
+    a1, b1, a2, b2 = ea[first], eb[first], ea[second], eb[second]
+    # Match corners by vertex: a1 pairs with whichever of a2/b2 holds the same vertex.
+    same = corner_vertex[a1] == corner_vertex[a2]
+    links = np.concatenate([
+        np.stack([a1, np.where(same, a2, b2)], axis=1),
+        np.stack([b1, np.where(same, b2, a2)], axis=1),
+    ])
+    A = sp.coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(3 * m, 3 * m))
+    _, corner_fan = connected_components(A, directed=False)
+    pairs = np.unique(corner_vertex * (3 * m) + corner_fan)
+    return np.bincount(pairs // (3 * m), minlength=n).astype(np.int64)

@@ -1,0 +1,15 @@
+"""Operators (``bpy.ops.octawave.*``); each is thin and calls ``core`` through the bridge."""
+
+from . import validate
+
+_modules = (validate,)
+
+
+def register():
+    for module in _modules:
+        module.register()
+
+
+def unregister():
+    for module in reversed(_modules):
+        module.unregister()

@@ -1,0 +1,50 @@
+"""Settings and per-object results, as PropertyGroups."""
+
+import json
+
+import bpy
+from bpy.props import BoolProperty, PointerProperty, StringProperty
+
+
+class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
+    """What OctaWave last measured on one object (read by the panel and the harness)."""
+
+    validation_json: StringProperty(
+        name="Validation Report",
+        description="JSON report of the last validation of this mesh (counts of every defect)",
+        default="",
+    )
+
+    def validation(self):
+        """The last validation report as a dict, or None when never validated."""
+        return json.loads(self.validation_json) if self.validation_json else None
+
+
+class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
+    """Scene-wide settings that the panel passes to the operators."""
+
+    close_holes: BoolProperty(
+        name="Close Holes",
+        description=(
+            "Accept meshes whose only defect is open boundary loops by closing each loop with "
+            "a temporary fan; the added vertices never reach any output"
+        ),
+        default=False,
+    )
+
+
+classes = (OCTAWAVE_PG_object_state, OCTAWAVE_PG_settings)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Object.octawave = PointerProperty(type=OCTAWAVE_PG_object_state)
+    bpy.types.Scene.octawave = PointerProperty(type=OCTAWAVE_PG_settings)
+
+
+def unregister():
+    del bpy.types.Scene.octawave
+    del bpy.types.Object.octawave
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,69 @@
+"""Argument parsing and exit codes shared by every harness command."""
+
+import argparse
+import json
+import os
+import sys
+
+from .errors import Refused
+
+EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 2
+
+
+def _commands():
+    from .commands import demo, info
+
+    return (info, demo)
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="python -m headless",
+        description="Run the OctaWave operators without a user interface.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for module in _commands():
+        command = module.add_parser(sub)
+        command.set_defaults(run=module.run)
+    return parser
+
+
+def add_mesh_options(parser):
+    """Options every command that takes a mesh accepts."""
+    parser.add_argument("--close-holes", action="store_true",
+                        help="accept meshes whose only defect is boundary loops by closing them temporarily")
+    add_report_option(parser)
+
+
+def add_report_option(parser):
+    parser.add_argument("--report", metavar="PATH", help="write a JSON report of the run to PATH")
+
+
+def write_report(path, report):
+    """Write ``report`` as JSON through a temporary file, so a failed write leaves no half file."""
+    if not path:
+        return
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    temporary = f"{path}.tmp{os.getpid()}"
+    with open(temporary, "w", encoding="utf-8") as handle:
+        json.dump(report, handle, indent=2, sort_keys=True)
+        handle.write("\n")
+    os.replace(temporary, path)
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    from . import scene
+
+    scene.ensure_addon()
+    try:
+        report = args.run(args)
+    except Refused as refused:
+        print(f"octawave {args.command}: refused: {refused}", file=sys.stderr)
+        report = dict(refused.report, command=args.command, refused=str(refused))
+        write_report(getattr(args, "report", None), report)
+        return EXIT_REFUSED
+    write_report(getattr(args, "report", None), report)
+    return EXIT_OK

@@ -1,0 +1,1 @@
+"""One module per harness command: ``add_parser(subparsers)`` and ``run(args) -> report``."""

@@ -1,0 +1,86 @@
+"""The harness as a user runs it: ``python -m headless …`` in a subprocess."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import GOOD_MESHES, REPO
+
+pytest.importorskip("bpy")
+
+
+def harness(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "headless", *args], cwd=REPO, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_help_on_every_command():
+    top = harness("--help")
+    assert top.returncode == 0 and "info" in top.stdout and "demo" in top.stdout
+    for command in ("info", "demo"):
+        result = harness(command, "--help")
+        assert result.returncode == 0 and "--report" in result.stdout, command
+
+
+@pytest.mark.parametrize("name", GOOD_MESHES)
+def test_info_accepts_every_good_mesh(data, tmp_path, name):
+    report_path = tmp_path / "r.json"
+    result = harness("info", data("meshes", name), "--report", str(report_path))
+    assert result.returncode == 0, result.stderr
+    (obj,) = json.loads(report_path.read_text())["objects"]
+    assert obj["verdict"] == "accepted" and obj["genus"] == 0 and obj["euler_characteristic"] == 2
+
+
+EXPECTED_COUNTS = {  # the data README's table
+    "armadillo.obj": (14587, 29170), "bunny.obj": (3301, 6598), "horse.ply": (48485, 96966),
+    "3holes.off": (3596, 7200), "beetle.obj": (1148, 2053), "torus.obj": (2304, 4608),
+}
+
+
+@pytest.mark.parametrize("name, defect, chi", [
+    ("torus.obj", "genus 1", 0),
+    ("3holes.off", "genus 3", -4),
+    ("cow.obj", "1 non-manifold vertex", 1),
+    ("beetle.obj", "47 non-manifold edges", -3),
+    ("cube_no_bottom.obj", "1 boundary loop (8 boundary edges)", 1),
+])
+def test_info_refuses_bad_meshes_with_the_defect(data, tmp_path, name, defect, chi):
+    report_path = tmp_path / "r.json"
+    result = harness("info", data("meshes", "bad_input", name), "--report", str(report_path))
+    assert result.returncode == 2
+    reason = result.stderr.strip().splitlines()[-1]
+    assert reason.startswith("octawave info: refused:") and defect in reason
+    (obj,) = json.loads(report_path.read_text())["objects"]
+    assert obj["euler_characteristic"] == chi
+    if name == "beetle.obj":
+        assert obj["components"] == 2 and obj["boundary_loops"] == 23 and obj["boundary_edges"] == 296
+
+
+def test_counts_match_the_data_readme(data, tmp_path):
+    for name, (v, f) in EXPECTED_COUNTS.items():
+        folder = ("meshes",) if name in GOOD_MESHES else ("meshes", "bad_input")
+        report_path = tmp_path / f"{name}.json"
+        harness("info", data(*folder, name), "--report", str(report_path))
+        (obj,) = json.loads(report_path.read_text())["objects"]
+        assert (obj["vertices"], obj["faces"]) == (v, f), name
+
+
+def test_close_holes_accepts_the_open_cube(data):
+    result = harness("info", "--close-holes", data("meshes", "bad_input", "cube_no_bottom.obj"))
+    assert result.returncode == 0 and "accepted after closing holes" in result.stdout
+
+
+def test_missing_file_is_one_line_exit_2(tmp_path):
+    result = harness("info", str(tmp_path / "nope.obj"))
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [f"octawave info: refused: no such file: {tmp_path / 'nope.obj'}"]
+
+
+def test_demo_writes_its_report(tmp_path):
+    result = harness("demo", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["validation"]["verdict"] == "accepted"

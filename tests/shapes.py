@@ -1,0 +1,62 @@
+"""Small meshes built in numpy for hand-checkable tests."""
+
+import numpy as np
+
+
+def tetrahedron():
+    V = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=float)
+    F = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]])
+    return V, F
+
+
+def octahedron():
+    V = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
+    F = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    return V, F
+
+
+def icosphere(subdivisions=2):
+    """Unit icosphere, outward counter-clockwise triangles."""
+    t = (1 + 5 ** 0.5) / 2
+    V = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], dtype=float)
+    F = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+                  [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+                  [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
+    V /= np.linalg.norm(V, axis=1, keepdims=True)
+    for _ in range(subdivisions):
+        edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+        mid = V[unique].mean(axis=1)
+        mid /= np.linalg.norm(mid, axis=1, keepdims=True)
+        m = len(F)
+        a, b, c = (len(V) + inverse.reshape(3, m)).reshape(3, m)
+        V = np.vstack([V, mid])
+        F = np.concatenate([np.stack([F[:, 0], a, c], 1), np.stack([F[:, 1], b, a], 1),
+                            np.stack([F[:, 2], c, b], 1), np.stack([a, b, c], 1)])
+    return V, F
+
+
+def torus(rings=12, sides=8, R=2.0, r=0.5):
+    i, j = np.meshgrid(np.arange(rings), np.arange(sides), indexing="ij")
+    u, v = 2 * np.pi * i / rings, 2 * np.pi * j / sides
+    V = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u), r * np.sin(v)], -1).reshape(-1, 3)
+    idx = lambda a, b: (a % rings) * sides + (b % sides)  # noqa: E731
+    a, b, c, d = idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)
+    F = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return V, F
+
+
+def remove_faces(V, F, faces):
+    keep = np.ones(len(F), dtype=bool)
+    keep[faces] = False
+    return V, F[keep]
+
+
+def disjoint_union(*meshes):
+    Vs, Fs, offset = [], [], 0
+    for V, F in meshes:
+        Vs.append(V)
+        Fs.append(F + offset)
+        offset += len(V)
+    return np.vstack(Vs), np.vstack(Fs)
