@@ -1,5 +1,6 @@
 """Bring meshes into the current Blender session and find the add-on's operators."""
 
+import atexit
 import contextlib
 import os
 import sys
@@ -19,6 +20,9 @@ def ensure_addon():
     import addon
 
     addon.register()
+    # Unregister before the interpreter exits: the Blender 4.2 module segfaults at exit
+    # while Python-defined classes are still registered.
+    atexit.register(addon.unregister)
 
 
 def empty_scene():

@@ -14,7 +14,7 @@ GOOD_MESHES = [
 def data_path(*parts):
     path = os.path.join(DATA, *parts)
     if not os.path.exists(path):
-        pytest.skip(f"shared data missing: {path}")
+        pytest.fail(f"shared data missing: {path} (set OCTAWAVE_DATA to the shared data folder)")
     return path
 
 

@@ -2,6 +2,8 @@
 
 import bpy
 
+from .properties import validation_report
+
 PIPELINE = ("Validate", "Parameterize", "Geometry Image", "Compress", "Deform", "Sequence")
 
 
@@ -22,7 +24,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         box.prop(settings, "close_holes")
         op = box.operator("octawave.validate", icon="VIEWZOOM")
         op.close_holes = settings.close_holes
-        report = obj.octawave.validation() if obj is not None and obj.type == "MESH" else None
+        report = validation_report(obj) if obj is not None and obj.type == "MESH" else None
         if report is not None:
             draw_validation(box, report)
 

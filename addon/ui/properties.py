@@ -15,9 +15,15 @@ class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
         default="",
     )
 
-    def validation(self):
-        """The last validation report as a dict, or None when never validated."""
-        return json.loads(self.validation_json) if self.validation_json else None
+
+def validation_report(obj):
+    """The last validation report of ``obj`` as a dict, or None when never validated.
+
+    A plain function, not a PropertyGroup method: the Blender 4.2 module crashes at exit
+    when a registered PropertyGroup has Python methods.
+    """
+    text = obj.octawave.validation_json
+    return json.loads(text) if text else None
 
 
 class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):

@@ -1,6 +1,7 @@
 import bpy
 import pytest
 
+from addon.ui.properties import validation_report
 from headless import scene as harness_scene
 from tests import shapes
 from tests.blender.helpers import fingerprint, mesh_object
@@ -9,7 +10,7 @@ from tests.blender.helpers import fingerprint, mesh_object
 def test_validate_accepts_and_stores_report(scene):
     obj = mesh_object(*shapes.icosphere(2))
     assert bpy.ops.octawave.validate() == {"FINISHED"}
-    report = obj.octawave.validation()
+    report = validation_report(obj)
     assert report["verdict"] == "accepted" and report["genus"] == 0
 
 
@@ -18,16 +19,16 @@ def test_validate_refuses_torus_and_changes_nothing_else(scene):
     before = fingerprint()
     bpy.ops.octawave.validate()
     assert fingerprint() == before
-    report = obj.octawave.validation()
+    report = validation_report(obj)
     assert report["verdict"] == "refused" and "genus 1" in report["reason"]
 
 
 def test_close_holes_is_opt_in(scene):
     obj = mesh_object(*shapes.remove_faces(*shapes.icosphere(1), [0]))
     bpy.ops.octawave.validate()
-    assert obj.octawave.validation()["verdict"] == "refused"
+    assert validation_report(obj)["verdict"] == "refused"
     bpy.ops.octawave.validate(close_holes=True)
-    assert obj.octawave.validation()["verdict"] == "accepted after closing holes"
+    assert validation_report(obj)["verdict"] == "accepted after closing holes"
     assert len(obj.data.vertices) == 42  # the temporary fan centre never reaches the mesh
 
 
@@ -53,4 +54,4 @@ def test_bad_input_meshes_are_refused_and_scene_unchanged(scene, data):
         before = fingerprint()
         bpy.ops.octawave.validate()
         assert fingerprint() == before
-        assert defect in objects[0].octawave.validation()["reason"], name
+        assert defect in validation_report(objects[0])["reason"], name
