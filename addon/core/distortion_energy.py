@@ -1,0 +1,198 @@
+"""Symmetric Dirichlet distortion of a map from a mesh onto the sphere, with a PSD Hessian.
+
+Each mesh triangle maps linearly onto the flat triangle spanned by its three sphere points,
+seen along their mean direction. With ``J`` the 2×2 Jacobian of that map and ``σ₁, σ₂`` its
+singular values, the energy is ``Σ_t A_t (σ₁² + σ₂² + σ₁⁻² + σ₂⁻² + β(σ₁σ₂ + 1/(σ₁σ₂) − 2))``:
+it penalizes stretch in both directions, so it balances angle and area distortion (β moves
+the balance towards area), and it grows without bound as a spherical triangle collapses,
+which keeps every accepted step orientation-preserving.
+The Hessian is the per-triangle projected Newton matrix (analytic eigensystem of the
+isotropic energy, negative eigenvalues clamped; Smith, de Goes and Kim 2019).
+"""
+
+import numpy as np
+
+
+
+def _frames(P, F, normal=None):
+    """Orthonormal frames ``x, y`` (m, 3) of planes through the triangles ``P[F]``.
+
+    The plane is the triangle's own plane, or the plane orthogonal to the unit ``normal``
+    (m, 3) when given; ``x`` follows the first edge.
+    """
+    e1 = P[F[:, 1]] - P[F[:, 0]]
+    if normal is None:
+        normal = np.cross(e1, P[F[:, 2]] - P[F[:, 0]])
+        normal = normal / np.linalg.norm(normal, axis=1, keepdims=True)
+    x = e1 - np.einsum("ij,ij->i", e1, normal)[:, None] * normal
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    return x, np.cross(normal, x)
+
+
+def _edge_matrices(P, F, x, y):
+    """``[[e1·x, e2·x], [e1·y, e2·y]]`` per triangle, (m, 2, 2)."""
+    e1 = P[F[:, 1]] - P[F[:, 0]]
+    e2 = P[F[:, 2]] - P[F[:, 0]]
+    D = np.empty((len(F), 2, 2))
+    D[:, 0, 0] = np.einsum("ij,ij->i", e1, x)
+    D[:, 0, 1] = np.einsum("ij,ij->i", e2, x)
+    D[:, 1, 0] = np.einsum("ij,ij->i", e1, y)
+    D[:, 1, 1] = np.einsum("ij,ij->i", e2, y)
+    return D
+
+
+def svd2(J):
+    """Signed SVD of 2×2 matrices: ``J = U diag(σ₁, σ₂) Vᵀ`` with rotations ``U, V``.
+
+    Parameters
+    ----------
+    J : (m, 2, 2) float
+
+    Returns
+    -------
+    U : (m, 2, 2), sigma : (m, 2) with ``σ₁ ≥ |σ₂|`` (``σ₂ < 0`` when det J < 0), V : (m, 2, 2)
+    """
+    a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
+    E, Fh, G, H = (a + d) / 2, (a - d) / 2, (c + b) / 2, (c - b) / 2
+    Q, R = np.hypot(E, H), np.hypot(Fh, G)
+    a1, a2 = np.arctan2(G, Fh), np.arctan2(H, E)
+    theta, phi = (a2 - a1) / 2, (a2 + a1) / 2
+
+    def rotation(t):
+        cos, sin = np.cos(t), np.sin(t)
+        return np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], -2)
+
+    return rotation(phi), np.stack([Q + R, Q - R], axis=1), rotation(-theta)
+
+
+def _psi(s1, s2, beta):
+    """Per-unit-area energy of singular values ``s1, s2``: symmetric Dirichlet + β·area term."""
+    det = s1 * s2
+    return s1 ** 2 + s2 ** 2 + s1 ** -2 + s2 ** -2 + beta * (det + 1 / det - 2)
+
+
+class SymmetricDirichlet:
+    """Distortion energy of sphere positions against a fixed mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float   mesh positions (any scale: the mesh is scaled to area 4π)
+    F : (m, 3) int     triangles
+    area_weight : float
+        β ≥ 0 of the extra area term ``β·(det J + 1/det J − 2)``, which trades angle for area
+        uniformity (what the geometry image's sampling needs).
+    """
+
+    def __init__(self, V, F, area_weight=0.0):
+        self.area_weight = float(area_weight)
+        V = np.asarray(V, dtype=np.float64)
+        self.F = np.asarray(F, dtype=np.int64)
+        self.n = len(V)
+        x, y = _frames(V, self.F)
+        Dm = _edge_matrices(V, self.F, x, y)
+        area = 0.5 * np.abs(np.linalg.det(Dm))
+        scale = np.sqrt(4 * np.pi / area.sum())
+        self.area = area * scale ** 2
+        self.Dm_inv = np.linalg.inv(Dm * scale)
+        # J = Σ_corner u_corner ⊗ G[corner]: row c of G is d(J row)/d(u_c), (m, 3, 2).
+        self.G = np.stack([-(self.Dm_inv[:, 0] + self.Dm_inv[:, 1]), self.Dm_inv[:, 0], self.Dm_inv[:, 1]], axis=1)
+
+    def feasible(self, S):
+        """True when every spherical triangle is positively oriented (det(a, b, c) > 0)."""
+        a, b, c = S[self.F[:, 0]], S[self.F[:, 1]], S[self.F[:, 2]]
+        return bool(np.all(np.einsum("ij,ij->i", a, np.cross(b, c)) > 0))
+
+    def _jacobians(self, S):
+        """Jacobians of the map onto each sphere triangle projected along its mean direction.
+
+        Projecting onto the plane orthogonal to ``a + b + c`` (not the chord plane) makes the
+        projected area ``3·det(a, b, c) / (2|a + b + c|)``, so the energy's barrier at zero
+        area is exactly the flip of the spherical triangle.
+        """
+        m = S[self.F].sum(axis=1)
+        m_norm = np.linalg.norm(m, axis=1)
+        normal = m / m_norm[:, None]
+        x, y = _frames(S, self.F, normal)
+        return _edge_matrices(S, self.F, x, y) @ self.Dm_inv, x, y, normal, m_norm
+
+    def value(self, S):
+        """Energy of positions ``S`` (n, 3); ``inf`` when a triangle is flipped or degenerate."""
+        if not self.feasible(S):
+            return np.inf
+        J = self._jacobians(S)[0]
+        sigma = svd2(J)[1]
+        if np.any(sigma[:, 1] <= 0):
+            return np.inf
+        return float(np.sum(self.area * _psi(sigma[:, 0], sigma[:, 1], self.area_weight)))
+
+    def derivatives(self, S, T):
+        """Energy, gradient and per-triangle PSD Hessians in the vertices' tangent coordinates.
+
+        Parameters
+        ----------
+        S : (n, 3) float    positions on the unit sphere
+        T : (n, 3, 2) float orthonormal tangent basis at each position
+
+        Returns
+        -------
+        value : float
+        gradient : (n, 3) float64
+            Euclidean gradient (the caller projects it; its radial part is the curvature term).
+        hessians : (m, 6, 6) float64
+            PSD approximation of each triangle's Hessian in the tangent coordinates of its
+            corners ``(a, b, c)``, two per corner.
+        """
+        F = self.F
+        J, x, y, normal, m_norm = self._jacobians(S)
+        U, sigma, V = svd2(J)
+        s1, s2 = sigma[:, 0], sigma[:, 1]
+        beta = self.area_weight
+        det = s1 * s2
+        value = float(np.sum(self.area * _psi(s1, s2, beta)))
+        psi1 = 2 * s1 - 2 * s1 ** -3 + beta * (s2 - 1 / (s1 * det))
+        psi2 = 2 * s2 - 2 * s2 ** -3 + beta * (s1 - 1 / (s2 * det))
+        Vt = np.swapaxes(V, 1, 2)
+        P = U @ (np.stack([psi1, psi2], 1)[:, :, None] * Vt)  # dψ/dJ, (m, 2, 2)
+        # dψ/du_c = P @ G[c]: frame-coordinate gradient per corner, (m, 3, 2).
+        g_u = self.area[:, None, None] * (self.G @ np.swapaxes(P, 1, 2))
+
+        # Eigensystem of d²ψ/dJ² (twist, flip, two scaling modes); negatives clamped to 0.
+        twist = U @ np.array([[0.0, -1.0], [1.0, 0.0]]) @ Vt / np.sqrt(2)
+        flip = U @ np.array([[0.0, 1.0], [1.0, 0.0]]) @ Vt / np.sqrt(2)
+        d1 = U[:, :, :1] @ Vt[:, :1, :]
+        d2 = U[:, :, 1:] @ Vt[:, 1:, :]
+        lam_twist = 2 - 2 * (s1 ** -3 + s2 ** -3) / (s1 + s2) + beta * (1 - det ** -2)
+        lam_flip = 2 + 2 * (s1 * s1 + s1 * s2 + s2 * s2) / det ** 3 + beta * (det ** -2 - 1)
+        h11 = 2 + 6 * s1 ** -4 + 2 * beta / (s1 ** 2 * det)
+        h22 = 2 + 6 * s2 ** -4 + 2 * beta / (s2 ** 2 * det)
+        h12 = beta * (1 + det ** -2)
+        mean, half_gap = (h11 + h22) / 2, np.hypot((h11 - h22) / 2, h12)
+        angle = 0.5 * np.arctan2(2 * h12, h11 - h22)
+        cos, sin = np.cos(angle)[:, None, None], np.sin(angle)[:, None, None]
+        scale_a, scale_b = cos * d1 + sin * d2, -sin * d1 + cos * d2
+
+        # Tangent coordinates z_c of corner c move its frame coordinates by R_c z_c, with
+        # R_c = frames @ T_c, so dJ_ij/dz_cp = R_c[i, p]·G_c[j]; each mode Q adds λ·r rᵀ with
+        # r = vec(Q) · dJ/dz.
+        frames = np.stack([x, y], axis=1)  # (m, 2, 3)
+        TF = T[F]  # (m, corner, 3, 2)
+        R = frames[:, None] @ TF  # (m, corner, 2, 2)
+        dJ_dz = (np.transpose(R, (0, 2, 1, 3))[:, :, None] * self.G[:, None, :, :, None].transpose(0, 1, 3, 2, 4))
+        dJ_dz = dJ_dz.reshape(len(F), 4, 6)
+        modes = np.stack([scale_a, scale_b, twist, flip], axis=1).reshape(len(F), 4, 4)
+        eigen = np.maximum(np.stack([mean + half_gap, mean - half_gap, lam_twist, lam_flip], axis=1), 0.0)
+        r = modes @ dJ_dz  # (m, mode, 6)
+        hessians = (np.swapaxes(r, 1, 2) * (self.area[:, None] * eigen)[:, None, :]) @ r
+
+        g3 = g_u @ frames  # (m, corner, xyz), in the projection plane
+        # The projection plane turns with a + b + c; that adds the same vector to each corner.
+        e1 = S[F[:, 1]] - S[F[:, 0]]
+        e2 = S[F[:, 2]] - S[F[:, 0]]
+        turn = -(np.einsum("ij,ij->i", e1, normal)[:, None] * g3[:, 1]
+                 + np.einsum("ij,ij->i", e2, normal)[:, None] * g3[:, 2]) / m_norm[:, None]
+        g3 = g3 + turn[:, None, :]
+
+        gradient = np.zeros((self.n, 3))
+        for d in range(3):
+            gradient[:, d] = np.bincount(F.ravel(), weights=g3[:, :, d].ravel(), minlength=self.n)
+        return value, gradient, hessians

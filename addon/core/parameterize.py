@@ -1,0 +1,90 @@
+"""Spherical parameterization of a closed genus-0 mesh (DESIGN §Pipeline 2).
+
+``method="trsp"``: a bijective Tutte/stereographic start with a few area-equalizing re-solves,
+then trust-region minimization of a distortion energy that balances angle and area on the
+product of spheres. ``method="conformal"``: the plain Tutte + stereographic map, kept as the
+baseline the benchmark compares against.
+"""
+
+import time
+
+import numpy as np
+
+from .distortion_energy import SymmetricDirichlet
+from .sphere_quality import map_quality
+from .spherical_init import initial_embedding
+from .trust_region import minimize_on_spheres
+
+METHODS = ("trsp", "conformal")
+AREA_WEIGHT = 8.0  # β of the area term: what the geometry image's uniform sampling needs
+REWEIGHTINGS = 5
+RELATIVE_TOLERANCE = 1e-2  # stop after two accepted steps that each gain less than 1 %
+
+
+class ParameterizationError(RuntimeError):
+    """The optimizer could not produce a bijective map; the message says why."""
+
+
+def signed_volume(V, F):
+    """Enclosed signed volume; negative when the faces point inward."""
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def parameterize(V, F, method="trsp", max_iterations=40, time_limit=None, progress=None):
+    """Map a closed genus-0 triangle mesh bijectively onto the unit sphere.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+        A mesh accepted by :func:`validate.require_surface`.
+    method : {"trsp", "conformal"}
+    max_iterations : int
+        Trust-region iterations at most.
+    time_limit : float or None
+        Seconds the trust-region stage may take; the best map so far is kept.
+    progress : callable(fraction, message) or None
+
+    Returns
+    -------
+    S : (n, 3) float64
+        Unit sphere positions, one per vertex, in the input order.
+    report : dict
+        ``method``, ``seconds``, ``init_seconds``, the quality figures of
+        :func:`sphere_quality.map_quality`, and the trust-region convergence history.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown parameterization method '{method}' (choose from {', '.join(METHODS)})")
+    started = time.perf_counter()
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    inward = signed_volume(V, F) < 0
+    work_F = F[:, ::-1] if inward else F  # optimize an outward copy, mirror back at the end
+    notify = progress or (lambda fraction, message: None)
+
+    notify(0.0, "initial embedding")
+    S, init = initial_embedding(V, work_F, reweightings=REWEIGHTINGS if method == "trsp" else 0)
+    init_seconds = time.perf_counter() - started
+    report = {"method": method, "init_seconds": init_seconds, "removed_face": init.removed_face,
+              "reweightings": init.reweightings, "inward_faces": inward}
+    if init.flips:
+        raise ParameterizationError(
+            f"the initial embedding has {init.flips} flipped triangles (floating-point crowding on "
+            "a very elongated shape); no bijective start for the optimizer")
+    if method == "trsp":
+        energy = SymmetricDirichlet(V, work_F, area_weight=AREA_WEIGHT)
+        S, tr = minimize_on_spheres(
+            energy, S, max_iterations=max_iterations, time_limit=time_limit, relative_tolerance=RELATIVE_TOLERANCE,
+            progress=lambda i, e: notify(min(0.05 + 0.95 * (i + 1) / max_iterations, 1.0),
+                                         f"trust region {i + 1}: energy {e:.4g}"))
+        report.update(iterations=tr.iterations, rejected_steps=tr.rejected_steps,
+                      cg_iterations=tr.cg_iterations, energy_start=tr.energy_start, energy=tr.energy,
+                      stop_reason=tr.stop_reason, energy_history=tr.energy_history,
+                      radius_history=tr.radius_history)
+    if inward:
+        S = S * np.array([1.0, 1.0, -1.0])
+    report["seconds"] = time.perf_counter() - started
+    report.update(map_quality(V, F, S))
+    notify(1.0, "done")
+    return S, report

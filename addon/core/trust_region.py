@@ -1,0 +1,240 @@
+"""Riemannian trust-region minimization on the product of unit spheres (one per vertex).
+
+Each iteration builds the quadratic model of the energy in the tangent planes (projected
+Newton Hessian plus the sphere's curvature term), solves the trust-region subproblem with
+preconditioned Steihaug–Toint conjugate gradients, retracts by normalization, and grows or
+shrinks the radius by the ratio of actual to predicted decrease. A step that would flip a
+spherical triangle has infinite energy and is rejected, so every iterate stays bijective.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+
+@dataclass
+class TrustRegionReport:
+    iterations: int = 0
+    rejected_steps: int = 0
+    cg_iterations: int = 0
+    energy_start: float = 0.0
+    energy: float = 0.0
+    gradient_norm: float = 0.0
+    seconds: float = 0.0
+    stop_reason: str = ""
+    energy_history: list = field(default_factory=list)
+    radius_history: list = field(default_factory=list)
+
+
+def tangent_bases(S):
+    """Two orthonormal tangent vectors per unit vector ``S`` (n, 3) → (n, 3), (n, 3)."""
+    helper = np.where((np.abs(S[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    t1 = helper - np.einsum("ij,ij->i", helper, S)[:, None] * S
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    return t1, np.cross(S, t1)
+
+
+class _TangentHessianPattern:
+    """Sparsity of the 2n × 2n tangent Hessian, computed once; assembly is then a bincount."""
+
+    def __init__(self, F, n):
+        m = len(F)
+        dof = (2 * np.asarray(F)[:, :, None] + np.arange(2)).reshape(m, 6)
+        rows = np.broadcast_to(dof[:, :, None], (m, 6, 6)).ravel()
+        cols = np.broadcast_to(dof[:, None, :], (m, 6, 6)).ravel()
+        size = 2 * n
+        keys, self.slot = np.unique(rows * size + cols, return_inverse=True)
+        self.indices = (keys % size).astype(np.int32)
+        self.indptr = np.searchsorted(keys // size, np.arange(size + 1)).astype(np.int32)
+        self.diagonal = np.searchsorted(keys, np.arange(size) * (size + 1))
+        self.size = size
+        self.nnz = len(keys)
+
+    def assemble(self, hessians, diagonal_extra):
+        """CSR matrix from per-triangle (m, 6, 6) blocks plus ``diagonal_extra`` (2n,)."""
+        data = np.bincount(self.slot, weights=hessians.ravel(), minlength=self.nnz)
+        data[self.diagonal] += diagonal_extra
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))
+
+
+FLIP_MARGIN = 0.8  # fraction of the way to the first flip that a step may go
+CG_TOLERANCE = 0.1  # inexact Newton: relative residual, in the preconditioner norm
+
+
+def first_flip(S, D, F):
+    """Smallest ``t > 0`` at which a triangle of ``S + t·D`` turns over, or ``inf``.
+
+    Normalizing the rows does not change the sign of ``det(a, b, c)``, so the flip times of
+    the retracted path are the roots of a cubic in ``t`` per triangle.
+    """
+    a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
+    da, db, dc = D[F[:, 0]], D[F[:, 1]], D[F[:, 2]]
+
+    def det(p, q, r):
+        return np.einsum("ij,ij->i", p, np.cross(q, r))
+
+    c0 = det(a, b, c)
+    c1 = det(da, b, c) + det(a, db, c) + det(a, b, dc)
+    c2 = det(a, db, dc) + det(da, b, dc) + det(da, db, c)
+    c3 = det(da, db, dc)
+    # A triangle with c0 > |c1| + |c2| + |c3| cannot reach zero for t in [0, 1].
+    risky = np.flatnonzero(c0 <= np.abs(c1) + np.abs(c2) + np.abs(c3))
+    if len(risky) == 0:
+        return np.inf
+    coefficients = np.stack([c3[risky], c2[risky], c1[risky], c0[risky]], axis=1)
+    return float(np.min(smallest_positive_roots(coefficients), initial=np.inf))
+
+
+def smallest_positive_roots(coefficients):
+    """Smallest real root > 0 of each cubic ``k₃t³ + k₂t² + k₁t + k₀`` (rows of (r, 4)); inf if none."""
+    scale = np.abs(coefficients).max(axis=1, keepdims=True)
+    scale[scale == 0] = 1.0
+    k3, k2, k1, k0 = (coefficients / scale).T
+    result = np.full(len(k0), np.inf)
+    cubic = np.abs(k3) > 1e-12
+    if cubic.any():
+        companion = np.zeros((int(cubic.sum()), 3, 3))
+        companion[:, 0, :] = -np.stack([k2[cubic], k1[cubic], k0[cubic]], axis=1) / k3[cubic, None]
+        companion[:, 1, 0] = companion[:, 2, 1] = 1.0
+        roots = np.linalg.eigvals(companion)
+        real = np.abs(roots.imag) <= 1e-9 * (1 + np.abs(roots.real))
+        result[cubic] = np.where(real & (roots.real > 0), roots.real, np.inf).min(axis=1)
+    rest = ~cubic
+    if rest.any():  # quadratic or linear
+        A, B, C = k2[rest], k1[rest], k0[rest]
+        disc = B * B - 4 * A * C
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+            quad = np.stack([(-B - sq) / (2 * A), (-B + sq) / (2 * A)], axis=1)
+            lin = np.where(B != 0, -C / B, np.inf)
+        candidates = np.where(np.abs(A)[:, None] > 1e-12, quad, lin[:, None])
+        candidates = np.where(np.isfinite(candidates) & (candidates > 0), candidates, np.inf)
+        result[rest] = candidates.min(axis=1)
+    return result
+
+
+def steihaug_cg(H, g, radius, precond, max_iterations, tolerance):
+    """Approximately minimize ``gᵀz + ½zᵀHz`` subject to ``‖z‖_M ≤ radius``, ``M = diag(precond)``.
+
+    Returns the step, the number of CG iterations and whether the step reached the boundary.
+    """
+    z = np.zeros_like(g)
+    r = g.copy()
+    y = r / precond
+    d = -y
+    ry = r @ y
+    ry0 = ry
+
+    def to_boundary(z, d):
+        a = d @ (precond * d)
+        b = 2 * (z @ (precond * d))
+        c = z @ (precond * z) - radius ** 2
+        return z + (-b + np.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a) * d
+
+    for iteration in range(max_iterations):
+        Hd = H @ d
+        curvature = d @ Hd
+        if curvature <= 0:
+            return to_boundary(z, d), iteration + 1, True
+        alpha = ry / curvature
+        z_next = z + alpha * d
+        if z_next @ (precond * z_next) >= radius ** 2:
+            return to_boundary(z, d), iteration + 1, True
+        z = z_next
+        r = r + alpha * Hd
+        y = r / precond
+        ry_next = r @ y
+        if ry_next <= tolerance ** 2 * ry0:  # residual in the preconditioner's norm
+            return z, iteration + 1, False
+        d = -y + (ry_next / ry) * d
+        ry = ry_next
+    return z, max_iterations, False
+
+
+def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_tolerance=1e-6,
+                        cg_iterations=60, progress=None):
+    """Minimize ``energy`` over unit positions, starting from a feasible ``S`` (n, 3).
+
+    Parameters
+    ----------
+    energy : object with ``F``, ``value(S)`` and ``derivatives(S)`` (see distortion_energy)
+    S : (n, 3) float
+        Starting positions on the unit sphere; must be feasible (finite energy).
+    max_iterations : int
+    time_limit : float or None
+        Seconds after which the best iterate so far is returned.
+    relative_tolerance : float
+        Stop when an accepted step lowers the energy by less than this fraction.
+    progress : callable(iteration, energy) or None
+
+    Returns
+    -------
+    S : (n, 3) float64, report : TrustRegionReport
+    """
+    started = time.perf_counter()
+    S = np.array(S, dtype=np.float64)
+    report = TrustRegionReport()
+    T = np.stack(tangent_bases(S), axis=2)
+    value, gradient, hessians = energy.derivatives(S, T)
+    if not np.isfinite(energy.value(S)):
+        raise ValueError("trust-region start is not feasible (flipped or degenerate triangles)")
+    report.energy_start = value
+    pattern = _TangentHessianPattern(energy.F, len(S))
+    radius = None
+    small_steps = 0
+    for iteration in range(max_iterations):
+        g = np.einsum("nd,ndk->nk", gradient, T).ravel()
+        # Riemannian Hessian on the sphere: add -(s·∇E) on each tangent plane (kept PSD).
+        curvature = np.maximum(-np.einsum("ij,ij->i", S, gradient), 0.0)
+        H = pattern.assemble(hessians, np.repeat(curvature, 2))
+        precond = H.diagonal()
+        precond = np.where(precond > 0, precond, 1.0)
+        report.gradient_norm = float(np.sqrt(g @ (g / precond)))
+        if radius is None:  # first step: the full Newton step, limited only by flips
+            radius = np.inf
+        while True:
+            z, cg, on_boundary = steihaug_cg(H, g, radius, precond, cg_iterations, CG_TOLERANCE)
+            report.cg_iterations += cg
+            D = np.einsum("nik,nk->ni", T, z.reshape(-1, 2))
+            limit = min(1.0, FLIP_MARGIN * first_flip(S, D, energy.F))
+            z = z * limit
+            D = np.einsum("nik,nk->ni", T, z.reshape(-1, 2))
+            predicted = -(g @ z + 0.5 * z @ (H @ z))
+            trial = S + D
+            trial /= np.linalg.norm(trial, axis=1, keepdims=True)
+            trial_value = energy.value(trial)
+            rho = (value - trial_value) / predicted if predicted > 0 else -1.0
+            step = np.sqrt(z @ (precond * z))
+            if rho < 0.25:
+                radius = 0.25 * min(step, radius)
+            elif rho > 0.75 and on_boundary:
+                radius = 2.0 * radius
+            if rho > 0.05 or radius < 1e-14 * (1 + report.gradient_norm):
+                break
+            report.rejected_steps += 1
+        report.radius_history.append(float(radius))
+        if rho <= 0.05:
+            report.stop_reason = "trust radius collapsed"
+            break
+        decrease = (value - trial_value) / value
+        S = trial
+        T = np.stack(tangent_bases(S), axis=2)
+        value, gradient, hessians = energy.derivatives(S, T)
+        report.iterations = iteration + 1
+        report.energy_history.append(value)
+        if progress is not None:
+            progress(iteration, value)
+        small_steps = small_steps + 1 if decrease < relative_tolerance else 0
+        if small_steps >= 2:
+            report.stop_reason = "converged"
+            break
+        if time_limit is not None and time.perf_counter() - started > time_limit:
+            report.stop_reason = "time limit"
+            break
+    else:
+        report.stop_reason = "iteration limit"
+    report.energy = value
+    report.seconds = time.perf_counter() - started
+    return S, report
