@@ -11,9 +11,9 @@ EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 2
 
 
 def _commands():
-    from .commands import demo, info
+    from .commands import demo, info, parameterize
 
-    return (info, demo)
+    return (info, parameterize, demo)
 
 
 def build_parser():

@@ -12,6 +12,7 @@ isotropic energy, negative eigenvalues clamped; Smith, de Goes and Kim 2019).
 
 import numpy as np
 
+from .vector import cross
 
 
 def _frames(P, F, normal=None):
@@ -22,47 +23,53 @@ def _frames(P, F, normal=None):
     """
     e1 = P[F[:, 1]] - P[F[:, 0]]
     if normal is None:
-        normal = np.cross(e1, P[F[:, 2]] - P[F[:, 0]])
+        normal = cross(e1, P[F[:, 2]] - P[F[:, 0]])
         normal = normal / np.linalg.norm(normal, axis=1, keepdims=True)
     x = e1 - np.einsum("ij,ij->i", e1, normal)[:, None] * normal
     x /= np.linalg.norm(x, axis=1, keepdims=True)
-    return x, np.cross(normal, x)
+    return x, cross(normal, x)
 
 
 def _edge_matrices(P, F, x, y):
-    """``[[e1·x, e2·x], [e1·y, e2·y]]`` per triangle, (m, 2, 2)."""
+    """``[[e1·x, e2·x], [e1·y, e2·y]]`` per triangle, flattened row-major to (m, 4)."""
     e1 = P[F[:, 1]] - P[F[:, 0]]
     e2 = P[F[:, 2]] - P[F[:, 0]]
-    D = np.empty((len(F), 2, 2))
-    D[:, 0, 0] = np.einsum("ij,ij->i", e1, x)
-    D[:, 0, 1] = np.einsum("ij,ij->i", e2, x)
-    D[:, 1, 0] = np.einsum("ij,ij->i", e1, y)
-    D[:, 1, 1] = np.einsum("ij,ij->i", e2, y)
-    return D
+    return np.stack([np.einsum("ij,ij->i", e1, x), np.einsum("ij,ij->i", e2, x),
+                     np.einsum("ij,ij->i", e1, y), np.einsum("ij,ij->i", e2, y)], axis=1)
+
+
+def _product(A, B):
+    """Row-major flattened 2×2 products ``A @ B``: (m, 4), (m, 4) → (m, 4)."""
+    return np.stack([A[:, 0] * B[:, 0] + A[:, 1] * B[:, 2], A[:, 0] * B[:, 1] + A[:, 1] * B[:, 3],
+                     A[:, 2] * B[:, 0] + A[:, 3] * B[:, 2], A[:, 2] * B[:, 1] + A[:, 3] * B[:, 3]], axis=1)
+
+
+def _inverse(A):
+    det = A[:, 0] * A[:, 3] - A[:, 1] * A[:, 2]
+    return np.stack([A[:, 3], -A[:, 1], -A[:, 2], A[:, 0]], axis=1) / det[:, None]
+
+
+def _outer(u, v):
+    """Flattened ``u vᵀ`` for 2-vectors given as (m, 2) arrays."""
+    return np.stack([u[:, 0] * v[:, 0], u[:, 0] * v[:, 1], u[:, 1] * v[:, 0], u[:, 1] * v[:, 1]], axis=1)
 
 
 def svd2(J):
-    """Signed SVD of 2×2 matrices: ``J = U diag(σ₁, σ₂) Vᵀ`` with rotations ``U, V``.
+    """Signed SVD of 2×2 matrices ``J = R(φ) diag(σ₁, σ₂) R(ψ)ᵀ`` with rotations ``R``.
 
     Parameters
     ----------
-    J : (m, 2, 2) float
+    J : (m, 4) float, row-major flattened
 
     Returns
     -------
-    U : (m, 2, 2), sigma : (m, 2) with ``σ₁ ≥ |σ₂|`` (``σ₂ < 0`` when det J < 0), V : (m, 2, 2)
+    phi : (m,), sigma : (m, 2) with ``σ₁ ≥ |σ₂|`` (``σ₂ < 0`` when det J < 0), psi : (m,)
     """
-    a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
+    a, b, c, d = J.T
     E, Fh, G, H = (a + d) / 2, (a - d) / 2, (c + b) / 2, (c - b) / 2
-    Q, R = np.hypot(E, H), np.hypot(Fh, G)
     a1, a2 = np.arctan2(G, Fh), np.arctan2(H, E)
-    theta, phi = (a2 - a1) / 2, (a2 + a1) / 2
-
-    def rotation(t):
-        cos, sin = np.cos(t), np.sin(t)
-        return np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], -2)
-
-    return rotation(phi), np.stack([Q + R, Q - R], axis=1), rotation(-theta)
+    Q, R = np.hypot(E, H), np.hypot(Fh, G)
+    return (a2 + a1) / 2, np.stack([Q + R, Q - R], axis=1), (a1 - a2) / 2
 
 
 def _psi(s1, s2, beta):
@@ -88,22 +95,22 @@ class SymmetricDirichlet:
         V = np.asarray(V, dtype=np.float64)
         self.F = np.asarray(F, dtype=np.int64)
         self.n = len(V)
-        x, y = _frames(V, self.F)
-        Dm = _edge_matrices(V, self.F, x, y)
-        area = 0.5 * np.abs(np.linalg.det(Dm))
+        Dm = _edge_matrices(V, self.F, *_frames(V, self.F))
+        area = 0.5 * np.abs(Dm[:, 0] * Dm[:, 3] - Dm[:, 1] * Dm[:, 2])
         scale = np.sqrt(4 * np.pi / area.sum())
         self.area = area * scale ** 2
-        self.Dm_inv = np.linalg.inv(Dm * scale)
+        self.Dm_inv = _inverse(Dm * scale)
         # J = Σ_corner u_corner ⊗ G[corner]: row c of G is d(J row)/d(u_c), (m, 3, 2).
-        self.G = np.stack([-(self.Dm_inv[:, 0] + self.Dm_inv[:, 1]), self.Dm_inv[:, 0], self.Dm_inv[:, 1]], axis=1)
+        rows = self.Dm_inv.reshape(-1, 2, 2)
+        self.G = np.stack([-(rows[:, 0] + rows[:, 1]), rows[:, 0], rows[:, 1]], axis=1)
 
     def feasible(self, S):
         """True when every spherical triangle is positively oriented (det(a, b, c) > 0)."""
         a, b, c = S[self.F[:, 0]], S[self.F[:, 1]], S[self.F[:, 2]]
-        return bool(np.all(np.einsum("ij,ij->i", a, np.cross(b, c)) > 0))
+        return bool(np.all(np.einsum("ij,ij->i", a, cross(b, c)) > 0))
 
     def _jacobians(self, S):
-        """Jacobians of the map onto each sphere triangle projected along its mean direction.
+        """Jacobians (m, 4) of the map onto each sphere triangle seen along its mean direction.
 
         Projecting onto the plane orthogonal to ``a + b + c`` (not the chord plane) makes the
         projected area ``3·det(a, b, c) / (2|a + b + c|)``, so the energy's barrier at zero
@@ -113,14 +120,13 @@ class SymmetricDirichlet:
         m_norm = np.linalg.norm(m, axis=1)
         normal = m / m_norm[:, None]
         x, y = _frames(S, self.F, normal)
-        return _edge_matrices(S, self.F, x, y) @ self.Dm_inv, x, y, normal, m_norm
+        return _product(_edge_matrices(S, self.F, x, y), self.Dm_inv), x, y, normal, m_norm
 
     def value(self, S):
         """Energy of positions ``S`` (n, 3); ``inf`` when a triangle is flipped or degenerate."""
         if not self.feasible(S):
             return np.inf
-        J = self._jacobians(S)[0]
-        sigma = svd2(J)[1]
+        sigma = svd2(self._jacobians(S)[0])[1]
         if np.any(sigma[:, 1] <= 0):
             return np.inf
         return float(np.sum(self.area * _psi(sigma[:, 0], sigma[:, 1], self.area_weight)))
@@ -142,25 +148,27 @@ class SymmetricDirichlet:
             PSD approximation of each triangle's Hessian in the tangent coordinates of its
             corners ``(a, b, c)``, two per corner.
         """
-        F = self.F
+        F, G, beta = self.F, self.G, self.area_weight
         J, x, y, normal, m_norm = self._jacobians(S)
-        U, sigma, V = svd2(J)
+        phi, sigma, psi = svd2(J)
         s1, s2 = sigma[:, 0], sigma[:, 1]
-        beta = self.area_weight
         det = s1 * s2
         value = float(np.sum(self.area * _psi(s1, s2, beta)))
         psi1 = 2 * s1 - 2 * s1 ** -3 + beta * (s2 - 1 / (s1 * det))
         psi2 = 2 * s2 - 2 * s2 ** -3 + beta * (s1 - 1 / (s2 * det))
-        Vt = np.swapaxes(V, 1, 2)
-        P = U @ (np.stack([psi1, psi2], 1)[:, :, None] * Vt)  # dψ/dJ, (m, 2, 2)
-        # dψ/du_c = P @ G[c]: frame-coordinate gradient per corner, (m, 3, 2).
-        g_u = self.area[:, None, None] * (self.G @ np.swapaxes(P, 1, 2))
 
-        # Eigensystem of d²ψ/dJ² (twist, flip, two scaling modes); negatives clamped to 0.
-        twist = U @ np.array([[0.0, -1.0], [1.0, 0.0]]) @ Vt / np.sqrt(2)
-        flip = U @ np.array([[0.0, 1.0], [1.0, 0.0]]) @ Vt / np.sqrt(2)
-        d1 = U[:, :, :1] @ Vt[:, :1, :]
-        d2 = U[:, :, 1:] @ Vt[:, 1:, :]
+        u1, u2 = np.stack([np.cos(phi), np.sin(phi)], 1), np.stack([-np.sin(phi), np.cos(phi)], 1)
+        v1, v2 = np.stack([np.cos(psi), np.sin(psi)], 1), np.stack([-np.sin(psi), np.cos(psi)], 1)
+        d1, d2 = _outer(u1, v1), _outer(u2, v2)
+        P = psi1[:, None] * d1 + psi2[:, None] * d2  # dψ/dJ
+        # dψ/du_c[i] = Σ_j P[i, j] G[c, j]: frame-coordinate gradient of each corner, (m, 3, 2).
+        g_u = np.stack([G[:, :, 0] * P[:, None, 0] + G[:, :, 1] * P[:, None, 1],
+                        G[:, :, 0] * P[:, None, 2] + G[:, :, 1] * P[:, None, 3]], axis=2)
+        g_u *= self.area[:, None, None]
+
+        # Eigensystem of d²ψ/dJ²: two scaling modes, twist, flip; negatives clamped to 0.
+        twist = (_outer(u2, v1) - _outer(u1, v2)) / np.sqrt(2)
+        flip = (_outer(u2, v1) + _outer(u1, v2)) / np.sqrt(2)
         lam_twist = 2 - 2 * (s1 ** -3 + s2 ** -3) / (s1 + s2) + beta * (1 - det ** -2)
         lam_flip = 2 + 2 * (s1 * s1 + s1 * s2 + s2 * s2) / det ** 3 + beta * (det ** -2 - 1)
         h11 = 2 + 6 * s1 ** -4 + 2 * beta / (s1 ** 2 * det)
@@ -168,23 +176,20 @@ class SymmetricDirichlet:
         h12 = beta * (1 + det ** -2)
         mean, half_gap = (h11 + h22) / 2, np.hypot((h11 - h22) / 2, h12)
         angle = 0.5 * np.arctan2(2 * h12, h11 - h22)
-        cos, sin = np.cos(angle)[:, None, None], np.sin(angle)[:, None, None]
-        scale_a, scale_b = cos * d1 + sin * d2, -sin * d1 + cos * d2
-
-        # Tangent coordinates z_c of corner c move its frame coordinates by R_c z_c, with
-        # R_c = frames @ T_c, so dJ_ij/dz_cp = R_c[i, p]·G_c[j]; each mode Q adds λ·r rᵀ with
-        # r = vec(Q) · dJ/dz.
-        frames = np.stack([x, y], axis=1)  # (m, 2, 3)
-        TF = T[F]  # (m, corner, 3, 2)
-        R = frames[:, None] @ TF  # (m, corner, 2, 2)
-        dJ_dz = (np.transpose(R, (0, 2, 1, 3))[:, :, None] * self.G[:, None, :, :, None].transpose(0, 1, 3, 2, 4))
-        dJ_dz = dJ_dz.reshape(len(F), 4, 6)
-        modes = np.stack([scale_a, scale_b, twist, flip], axis=1).reshape(len(F), 4, 4)
+        cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
+        modes = np.stack([cos * d1 + sin * d2, cos * d2 - sin * d1, twist, flip], axis=1)  # (m, 4, 4)
         eigen = np.maximum(np.stack([mean + half_gap, mean - half_gap, lam_twist, lam_flip], axis=1), 0.0)
-        r = modes @ dJ_dz  # (m, mode, 6)
+
+        # Tangent coordinates z_c of corner c move its frame coordinates by R_c z_c with
+        # R_c = frames @ T_c, so dJ_ij/dz_cp = R_c[i, p]·G_c[j] and each mode Q contributes
+        # λ·r rᵀ with r_cp = Σ_i (Σ_j Q_ij G_cj) R_c[i, p].
+        R = np.stack([x, y], axis=1)[:, None] @ T[F]  # (m, corner, 2, 2): R[c, i, p]
+        W = np.stack([modes[:, :, 0, None] * G[:, None, :, 0] + modes[:, :, 1, None] * G[:, None, :, 1],
+                      modes[:, :, 2, None] * G[:, None, :, 0] + modes[:, :, 3, None] * G[:, None, :, 1]], axis=-1)
+        r = np.swapaxes(np.swapaxes(W, 1, 2) @ R, 1, 2).reshape(len(F), 4, 6)  # (m, mode, 6)
         hessians = (np.swapaxes(r, 1, 2) * (self.area[:, None] * eigen)[:, None, :]) @ r
 
-        g3 = g_u @ frames  # (m, corner, xyz), in the projection plane
+        g3 = g_u[:, :, 0, None] * x[:, None] + g_u[:, :, 1, None] * y[:, None]  # (m, corner, xyz)
         # The projection plane turns with a + b + c; that adds the same vector to each corner.
         e1 = S[F[:, 1]] - S[F[:, 0]]
         e2 = S[F[:, 2]] - S[F[:, 0]]

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from .vector import cross
+
 
 def spherical_triangle_areas(S, F):
     """Signed spherical areas (solid angles) of the triangles ``F`` on unit positions ``S``.
@@ -13,7 +15,7 @@ def spherical_triangle_areas(S, F):
     E : (m,) float64, summing to ``4π`` for a map that covers the sphere once.
     """
     a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
-    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    det = np.einsum("ij,ij->i", a, cross(b, c))
     denominator = 1 + np.einsum("ij,ij->i", a, b) + np.einsum("ij,ij->i", b, c) + np.einsum("ij,ij->i", c, a)
     return 2 * np.arctan2(det, denominator)
 
@@ -24,7 +26,7 @@ def triangle_angles(P, F):
 
     def angle(p, q, r):
         u, v = q - p, r - p
-        return np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), np.einsum("ij,ij->i", u, v))
+        return np.arctan2(np.linalg.norm(cross(u, v), axis=1), np.einsum("ij,ij->i", u, v))
 
     return np.stack([angle(a, b, c), angle(b, c, a), angle(c, a, b)], axis=1)
 
@@ -45,9 +47,9 @@ def map_quality(V, F, S):
     S = np.asarray(S, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
-    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    det = np.einsum("ij,ij->i", a, cross(b, c))
     E = spherical_triangle_areas(S, F)
-    mesh_area = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    mesh_area = 0.5 * np.linalg.norm(cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
     ratio = (E / (4 * np.pi)) / (mesh_area / mesh_area.sum())
     angles = np.abs(triangle_angles(S, F) - triangle_angles(V, F))
     positive = np.where(ratio > 0, ratio, np.nan)

@@ -15,6 +15,7 @@ from scipy.optimize import minimize_scalar
 
 from .sphere_quality import spherical_triangle_areas
 from .topology import edge_table
+from .vector import cross
 
 
 @dataclass
@@ -81,7 +82,7 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     n = len(V)
-    area = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    area = 0.5 * np.linalg.norm(cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
     share = area / area.sum()
     removed = int(np.argmax(area))
     solver = _TutteSolver(F, n, removed)
@@ -123,4 +124,4 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
 
 def _flips(S, F):
     a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
-    return int(np.sum(np.einsum("ij,ij->i", a, np.cross(b, c)) <= 0))
+    return int(np.sum(np.einsum("ij,ij->i", a, cross(b, c)) <= 0))

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from .vector import cross
+
 
 @dataclass
 class TrustRegionReport:
@@ -33,7 +35,7 @@ def tangent_bases(S):
     helper = np.where((np.abs(S[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     t1 = helper - np.einsum("ij,ij->i", helper, S)[:, None] * S
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    return t1, np.cross(S, t1)
+    return t1, cross(S, t1)
 
 
 class _TangentHessianPattern:
@@ -59,7 +61,7 @@ class _TangentHessianPattern:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))
 
 
-FLIP_MARGIN = 0.8  # fraction of the way to the first flip that a step may go
+FLIP_MARGIN = 0.9  # fraction of the way to the first flip that a step may go
 CG_TOLERANCE = 0.1  # inexact Newton: relative residual, in the preconditioner norm
 
 
@@ -73,7 +75,7 @@ def first_flip(S, D, F):
     da, db, dc = D[F[:, 0]], D[F[:, 1]], D[F[:, 2]]
 
     def det(p, q, r):
-        return np.einsum("ij,ij->i", p, np.cross(q, r))
+        return np.einsum("ij,ij->i", p, cross(q, r))
 
     c0 = det(a, b, c)
     c1 = det(da, b, c) + det(a, db, c) + det(a, b, dc)

@@ -1,8 +1,8 @@
 """Operators (``bpy.ops.octawave.*``); each is thin and calls ``core`` through the bridge."""
 
-from . import validate
+from . import parameterize, validate
 
-_modules = (validate,)
+_modules = (validate, parameterize)
 
 
 def register():

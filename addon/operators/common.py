@@ -20,3 +20,37 @@ def poll_selected_meshes(cls, context):
         cls.poll_message_set("Select at least one mesh object")
         return False
     return True
+
+
+def surface_arrays(obj, close_holes):
+    """Vertices and triangles of ``obj`` ready for the pipeline, or raise ``MeshRefused``.
+
+    Returns ``(V, F, V_work, F_work)``: the mesh as it is, and the closed surface to work on
+    (``V_work[:len(V)]`` is ``V``; extra rows are temporary hole-filling vertices).
+    """
+    from ..blender import mesh_bridge
+    from ..core.validate import require_surface
+
+    V, F = mesh_bridge.mesh_arrays(obj)
+    V_work, F_work, _ = require_surface(V, F, close_holes=close_holes)
+    return V, F, V_work, F_work
+
+
+class Progress:
+    """``window_manager.progress_*`` over several objects; a no-op without a window manager."""
+
+    def __init__(self, context, objects):
+        self.wm = context.window_manager
+        self.count = max(len(objects), 1)
+        self.index = 0
+        self.wm.progress_begin(0, 1000)
+
+    def object_done(self):
+        self.index += 1
+        self.update(0.0)
+
+    def update(self, fraction, message=None):
+        self.wm.progress_update(int(1000 * (self.index + min(max(fraction, 0.0), 1.0)) / self.count))
+
+    def end(self):
+        self.wm.progress_end()

@@ -2,7 +2,7 @@
 
 import bpy
 
-from .properties import validation_report
+from .properties import stored_report, validation_report
 
 PIPELINE = ("Validate", "Parameterize", "Geometry Image", "Compress", "Deform", "Sequence")
 
@@ -28,7 +28,19 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         if report is not None:
             draw_validation(box, report)
 
-        for number, step in enumerate(PIPELINE[1:], start=2):
+        box = layout.box()
+        box.label(text="2. Parameterize", icon="SPHERE")
+        box.prop(settings, "parameterize_method")
+        box.prop(settings, "add_sphere_key")
+        op = box.operator("octawave.parameterize", icon="MESH_UVSPHERE")
+        op.method = settings.parameterize_method
+        op.add_shape_key = settings.add_sphere_key
+        op.close_holes = settings.close_holes
+        report = stored_report(obj, "parameterization") if obj is not None and obj.type == "MESH" else None
+        if report is not None:
+            draw_parameterization(box, report)
+
+        for number, step in enumerate(PIPELINE[2:], start=3):
             row = layout.box().row()
             row.enabled = False
             row.label(text=f"{number}. {step}", icon="DOT")
@@ -44,6 +56,16 @@ def draw_validation(layout, report):
     if report["reason"] and report["verdict"] == "refused":
         for part in report["reason"].split("; "):
             col.label(text=part)
+
+
+def draw_parameterization(layout, report):
+    """Show the figures the sphere map is judged by."""
+    col = layout.column(align=True)
+    col.label(text=f"{report['flips']} flipped triangles, {report['seconds']:.2f} s",
+              icon="CHECKMARK" if report["flips"] == 0 else "ERROR")
+    col.label(text=f"{100 * report['within_4x']:.1f}% of triangles within 4× area")
+    col.label(text=f"Area ratio 1–99%: {report['area_ratio_p1']:.2f}–{report['area_ratio_p99']:.2f}")
+    col.label(text=f"Angle distortion {report['angle_distortion_mean_deg']:.1f}° mean")
 
 
 classes = (OCTAWAVE_PT_main,)

@@ -3,7 +3,7 @@
 import json
 
 import bpy
-from bpy.props import BoolProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, PointerProperty, StringProperty
 
 
 class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
@@ -14,16 +14,26 @@ class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
         description="JSON report of the last validation of this mesh (counts of every defect)",
         default="",
     )
+    parameterization_json: StringProperty(
+        name="Parameterization Report",
+        description="JSON report of the last sphere map of this mesh (flips, distortion, seconds)",
+        default="",
+    )
 
 
-def validation_report(obj):
-    """The last validation report of ``obj`` as a dict, or None when never validated.
+def stored_report(obj, kind):
+    """The last ``kind`` report ("validation", "parameterization") of ``obj``, or None.
 
     A plain function, not a PropertyGroup method: the Blender 4.2 module crashes at exit
     when a registered PropertyGroup has Python methods.
     """
-    text = obj.octawave.validation_json
+    text = getattr(obj.octawave, f"{kind}_json")
     return json.loads(text) if text else None
+
+
+def validation_report(obj):
+    """The last validation report of ``obj`` as a dict, or None when never validated."""
+    return stored_report(obj, "validation")
 
 
 class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
@@ -36,6 +46,20 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
             "a temporary fan; the added vertices never reach any output"
         ),
         default=False,
+    )
+    parameterize_method: EnumProperty(
+        name="Method",
+        description="How the sphere map is computed",
+        items=(
+            ("trsp", "Trust Region", "Trust-region optimization of angle and area distortion (recommended)"),
+            ("conformal", "Tutte Baseline", "Plain Tutte embedding plus stereographic projection, for comparison"),
+        ),
+        default="trsp",
+    )
+    add_sphere_key: BoolProperty(
+        name="Sphere Shape Key",
+        description="Add the shape key 'OW Sphere' so the mesh can be morphed onto its sphere map to inspect it",
+        default=True,
     )
 
 

@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from tests.conftest import GOOD_MESHES, REPO
@@ -20,7 +21,7 @@ def harness(*args, timeout=600):
 def test_help_on_every_command():
     top = harness("--help")
     assert top.returncode == 0 and "info" in top.stdout and "demo" in top.stdout
-    for command in ("info", "demo"):
+    for command in ("info", "parameterize", "demo"):
         result = harness(command, "--help")
         assert result.returncode == 0 and "--report" in result.stdout, command
 
@@ -84,3 +85,34 @@ def test_demo_writes_its_report(tmp_path):
     assert result.returncode == 0, result.stderr
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["validation"]["verdict"] == "accepted"
+
+
+def test_parameterize_writes_an_independently_checkable_sphere(data, tmp_path):
+    from tests.meshdata import load
+
+    out, report_path = tmp_path / "sphere.obj", tmp_path / "r.json"
+    result = harness("parameterize", data("meshes", "spot_low_resolution.obj"), "-o", str(out),
+                     "--report", str(report_path))
+    assert result.returncode == 0, result.stderr
+    V, F = load(data("meshes", "spot_low_resolution.obj"))
+    S, F_out = load(str(out))
+    assert S.shape == V.shape and np.array_equal(F_out, F)
+    assert np.allclose(np.linalg.norm(S, axis=1), 1.0, atol=1e-6)
+    a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
+    assert (np.einsum("ij,ij->i", a, np.cross(b, c)) > 0).all()
+    assert json.loads(report_path.read_text())["parameterization"]["flips"] == 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--out", "x.ply"], "must name an .obj"),
+    (["--out", "x.obj", "--iterations", "0"], "at least 1"),
+])
+def test_parameterize_refuses_bad_settings(data, args, message):
+    result = harness("parameterize", data("meshes", "sphere.obj"), *args)
+    assert result.returncode == 2 and message in result.stderr
+
+
+def test_parameterize_refuses_torus(data, tmp_path):
+    result = harness("parameterize", data("meshes", "bad_input", "torus.obj"), "-o", str(tmp_path / "t.obj"))
+    assert result.returncode == 2 and "genus 1" in result.stderr.strip().splitlines()[-1]
+    assert not (tmp_path / "t.obj").exists()

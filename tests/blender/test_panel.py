@@ -1,0 +1,40 @@
+"""Draw the sidebar panel with a real UI layout where bpy allows it."""
+
+import bpy
+
+from addon.ui import panel
+from tests import shapes
+from tests.blender.helpers import mesh_object
+
+
+class _Layout:
+    """Stands in for ``UILayout`` where background bpy has no region to draw into; records calls."""
+
+    def __init__(self, log):
+        self.log = log
+        self.enabled = True
+
+    def __getattr__(self, name):
+        def call(*args, **kwargs):
+            self.log.append((name, args, kwargs))
+            return _Layout(self.log) if name in ("box", "row", "column") else _Operator()
+        return call
+
+
+class _Operator:
+    pass
+
+
+def test_panel_draw_runs_every_step_with_reports(scene):
+    obj = mesh_object(*shapes.icosphere(1))
+    bpy.ops.octawave.validate()
+    bpy.ops.octawave.parameterize()
+    log = []
+    fake = type("P", (), {"layout": _Layout(log)})()
+    panel.OCTAWAVE_PT_main.draw(fake, bpy.context)
+    labels = [kw.get("text", "") for name, args, kw in log if name == "label"]
+    assert "1. Validate" in labels and "2. Parameterize" in labels
+    assert any("flipped triangles" in t for t in labels)
+    operators = [args[0] for name, args, kw in log if name == "operator"]
+    assert operators == ["octawave.validate", "octawave.parameterize"]
+    assert obj.name in bpy.data.objects

@@ -1,0 +1,39 @@
+import numpy as np
+
+from addon.core.distortion_energy import SymmetricDirichlet
+from addon.core.trust_region import first_flip, minimize_on_spheres, smallest_positive_roots, tangent_bases
+from tests import shapes
+
+
+def test_tangent_bases_are_orthonormal_and_tangent():
+    P = np.random.default_rng(0).normal(size=(500, 3))
+    P /= np.linalg.norm(P, axis=1, keepdims=True)
+    t1, t2 = tangent_bases(P)
+    for a, b in ((t1, P), (t2, P), (t1, t2)):
+        assert np.allclose(np.sum(a * b, axis=1), 0, atol=1e-12)
+    assert np.allclose(np.linalg.norm(t1, axis=1), 1) and np.allclose(np.linalg.norm(t2, axis=1), 1)
+
+
+def test_smallest_positive_roots_hand_checked():
+    # (t-2)(t-3)(t+1) = t³ - 4t² + t + 6 ; t² - 1 ; 2t - 1 ; t² + 1 (no real root)
+    k = np.array([[1.0, -4, 1, 6], [0, 1, 0, -1], [0, 0, 2, -1], [0, 1, 0, 1]])
+    assert np.allclose(smallest_positive_roots(k), [2.0, 1.0, 0.5, np.inf])
+
+
+def test_first_flip_of_a_vertex_pushed_through_its_fan():
+    V, F = shapes.octahedron()
+    D = np.zeros_like(V)
+    D[4] = [0, 0, -2.0]  # the north pole travels straight through the centre
+    t = first_flip(V, D, F)
+    assert 0 < t <= 0.5 + 1e-12
+
+
+def test_minimize_reduces_energy_and_keeps_every_triangle_positive():
+    V, F = shapes.icosphere(2)
+    target = V * np.array([2.0, 1.0, 0.5])
+    energy = SymmetricDirichlet(target, F, area_weight=8.0)
+    S, report = minimize_on_spheres(energy, V, max_iterations=30)
+    assert report.energy < 0.9 * report.energy_start
+    assert energy.feasible(S)
+    assert np.allclose(np.linalg.norm(S, axis=1), 1.0)
+    assert all(np.diff(report.energy_history) <= 1e-9)
