@@ -31,7 +31,7 @@ def signed_volume(V, F):
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
-def parameterize(V, F, method="trsp", max_iterations=40, time_limit=None, progress=None):
+def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progress=None):
     """Map a closed genus-0 triangle mesh bijectively onto the unit sphere.
 
     Parameters
@@ -66,7 +66,7 @@ def parameterize(V, F, method="trsp", max_iterations=40, time_limit=None, progre
     notify(0.0, "initial embedding")
     S, init = initial_embedding(V, work_F, reweightings=REWEIGHTINGS if method == "trsp" else 0)
     init_seconds = time.perf_counter() - started
-    report = {"method": method, "init_seconds": init_seconds, "removed_face": init.removed_face,
+    report = {"method": method, "init_seconds": init_seconds, "init_pin": init.pin,
               "reweightings": init.reweightings, "inward_faces": inward}
     if init.flips:
         raise ParameterizationError(

@@ -12,15 +12,16 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.optimize import minimize_scalar
+from scipy.sparse.csgraph import dijkstra
 
 from .sphere_quality import spherical_triangle_areas
-from .topology import edge_table
+from .topology import boundary_loops, edge_table
 from .vector import cross
 
 
 @dataclass
 class InitReport:
-    removed_face: int
+    pin: str  # "face" or "extremity loop"
     reweightings: int
     log_area_spread: float  # Σ share_t · (log area ratio_t)², 0 for an area-preserving map
     flips: int
@@ -41,14 +42,19 @@ def _log_area_spread(S, F, share):
 
 
 class _TutteSolver:
-    """Tutte embedding of the mesh minus one face, for any positive edge weights."""
+    """Tutte embedding with pinned vertices, for any positive edge weights.
 
-    def __init__(self, F, n, removed):
+    ``pinned`` vertices sit at ``pinned_xy`` (on the unit circle); every other vertex is the
+    weighted average of its neighbours. ``cap`` lists the vertices of the second disk, lifted
+    by :func:`lift_to_sphere` into the cap the pinned loop bounds.
+    """
+
+    def __init__(self, F, n, pinned, pinned_xy, cap=()):
         self.n = n
-        self.pinned = np.asarray(F[removed], dtype=np.int64)
+        self.pinned = np.asarray(pinned, dtype=np.int64)
+        self.pinned_xy = np.asarray(pinned_xy, dtype=np.float64)
         self.free = np.setdiff1d(np.arange(n), self.pinned)
-        angles = np.array([0.0, 2 * np.pi / 3, 4 * np.pi / 3])
-        self.pinned_xy = np.column_stack([np.cos(angles), np.sin(angles)])
+        self.cap = np.asarray(cap, dtype=np.int64)
         self.table = edge_table(F)
 
     def solve(self, weights):
@@ -63,8 +69,153 @@ class _TutteSolver:
         return X
 
 
+def lift_to_sphere(X, cap, theta):
+    """Planar Tutte positions → unit sphere, the pinned unit circle at polar angle ``theta``.
+
+    The bulk (inside the circle) goes by inverse stereographic projection from +z, the cap
+    vertices by gnomonic projection around +z, which keeps straight triangles straight
+    (great-circle edges), so the cap's long thin triangles cannot turn over.
+    """
+    S = inverse_stereographic(X, 1.0 / np.tan(theta / 2))
+    if len(cap):
+        P = np.column_stack([np.tan(theta) * X[cap], np.ones(len(cap))])
+        S[cap] = P / np.linalg.norm(P, axis=1, keepdims=True)
+    return S
+
+
+def _face_pin(F, face):
+    """Pin one face to an equilateral triangle: the plain Tutte + stereographic set-up."""
+    angles = np.array([0.0, 2 * np.pi / 3, 4 * np.pi / 3])
+    return F[face], np.column_stack([np.cos(angles), np.sin(angles)]), ()
+
+
+def _extremity_tree(V, F, max_tips=12):
+    """Shortest-path tree from a central vertex to the mesh's extremities (farthest points).
+
+    Returns the tree's vertices, or None for a mesh too small to need one.
+    """
+    n = len(V)
+    H = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    length = np.linalg.norm(V[H[:, 0]] - V[H[:, 1]], axis=1)
+    graph = sp.csr_matrix((length, (H[:, 0], H[:, 1])), shape=(n, n))
+    far = int(np.argmax(dijkstra(graph, indices=0)))
+    d_far = dijkstra(graph, indices=far)
+    d_other = dijkstra(graph, indices=int(np.argmax(d_far)))
+    centre = int(np.argmin(np.maximum(d_far, d_other)))
+    distance, parent = dijkstra(graph, indices=centre, return_predecessors=True)
+    tips, nearest = [], distance.copy()
+    while len(tips) < max_tips:
+        tip = int(np.argmax(nearest))
+        if tips and nearest[tip] < 0.35 * distance.max():
+            break
+        tips.append(tip)
+        nearest = np.minimum(nearest, dijkstra(graph, indices=tip))
+    tree = {centre}
+    for tip in tips:
+        v = tip
+        while v != centre and v not in tree:
+            tree.add(v)
+            v = parent[v]
+    return np.fromiter(tree, dtype=np.int64)
+
+
+def _largest_edge_component(F, faces):
+    """Mask of the largest edge-connected component among the faces selected by ``faces``."""
+    from scipy.sparse.csgraph import connected_components
+
+    index = np.flatnonzero(faces)
+    table = edge_table(F[index])
+    pairs = np.argsort(table.face_edge.ravel(), kind="stable")
+    edge_of = table.face_edge.ravel()[pairs]
+    face_of = pairs // 3
+    shared = edge_of[1:] == edge_of[:-1]
+    A = sp.coo_matrix((np.ones(int(shared.sum())), (face_of[1:][shared], face_of[:-1][shared])),
+                      shape=(len(index), len(index)))
+    _, label = connected_components(A, directed=False)
+    keep = np.zeros(len(F), dtype=bool)
+    keep[index[label == np.argmax(np.bincount(label))]] = True
+    return keep
+
+
+def _is_disk(F, n):
+    from .topology import boundary_loops, vertex_fan_counts
+
+    if len(F) == 0:
+        return False
+    B, loop = boundary_loops(n, F)
+    chi = len(np.unique(F)) - len(edge_table(F).edges) + len(F)
+    return len(B) > 0 and loop.max() == 0 and chi == 1 and vertex_fan_counts(n, F).max() <= 1
+
+
+def _spans_loop(F, region, n):
+    """Faces of ``region`` with an edge joining two boundary vertices that is not itself a
+    boundary edge (a chord): on the sphere such a triangle would wrap the wrong way round."""
+    B, _ = boundary_loops(n, F[region])
+    on_loop = np.zeros(n, dtype=bool)
+    on_loop[B.ravel()] = True
+    boundary_keys = np.minimum(B[:, 0], B[:, 1]) * n + np.maximum(B[:, 0], B[:, 1])
+    spans = np.zeros(len(F), dtype=bool)
+    for k in range(3):
+        a, b = F[:, k], F[:, (k + 1) % 3]
+        chord = on_loop[a] & on_loop[b] & ~np.isin(np.minimum(a, b) * n + np.maximum(a, b), boundary_keys)
+        spans |= region & chord
+    return spans
+
+
+def _split_regions(V, F):
+    """Faces of the cap disk (star of an extremity tree, holes filled, pinches removed), or None."""
+    from .topology import vertex_fan_counts
+
+    n = len(V)
+    in_tree = np.zeros(n, dtype=bool)
+    in_tree[_extremity_tree(V, F)] = True
+    cap = in_tree[F].any(axis=1)
+    for _ in range(20):
+        if cap.all():
+            return None
+        cap = ~_largest_edge_component(F, ~cap)  # enclosed pieces of the rest join the cap
+        pinched = vertex_fan_counts(n, F[~cap]) > 1
+        pinched |= vertex_fan_counts(n, F[cap]) > 1
+        spanning = ~cap & _spans_loop(F, ~cap, n)
+        if not pinched.any() and not spanning.any():
+            return cap if _is_disk(F[cap], n) and _is_disk(F[~cap], n) else None
+        cap |= pinched[F].any(axis=1) | spanning
+    return None
+
+
+def _split_pin(V, F):
+    """Split the sphere into two disks along one loop that runs out along every extremity.
+
+    The cap disk is the star of a tree from the centre to the extremities; the rest is the
+    bulk. A single pinned face leaves the extremities exponentially crowded (areas below
+    1e-16 on the horse, which flips triangles in floating point); with the boundary running
+    along every extremity no vertex is far from it. Returns ``(loop vertices, their unit
+    circle positions, cap interior vertices)`` or None when no clean split is found.
+    """
+    cap = _split_regions(V, F)
+    if cap is None:
+        return None
+    n = len(V)
+    B, _ = boundary_loops(n, F[~cap])  # oriented as the bulk disk sees it
+    successor = np.full(n, -1)
+    successor[B[:, 0]] = B[:, 1]
+    order = [int(B[0, 0])]
+    for _ in range(len(B) - 1):  # walk the one boundary loop (its length, not the mesh's size)
+        order.append(int(successor[order[-1]]))
+    order = np.asarray(order)
+    steps = np.linalg.norm(V[np.roll(order, -1)] - V[order], axis=1)
+    # Clockwise: inverse stereographic projection reverses orientation, so the plane holds
+    # the bulk's triangles clockwise (as the single-face pin does).
+    angle = -2 * np.pi * np.concatenate([[0.0], np.cumsum(steps)[:-1]]) / steps.sum()
+    inside = np.setdiff1d(np.unique(F[cap]), order)
+    return order, np.column_stack([np.cos(angle), np.sin(angle)]), inside
+
+
 def initial_embedding(V, F, reweightings=0, gamma=0.25):
     """A bijective map of a closed genus-0 mesh onto the unit sphere.
+
+    Tries one pinned face first; when floating-point crowding flips triangles there (very
+    elongated shapes), pins a loop that runs out along the extremities instead.
 
     Parameters
     ----------
@@ -85,31 +236,46 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
     area = 0.5 * np.linalg.norm(cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
     share = area / area.sum()
     removed = int(np.argmax(area))
-    solver = _TutteSolver(F, n, removed)
+    solver = _TutteSolver(F, n, *_face_pin(F, removed))
+    S, spread, done = _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=True)
+    pin = "face"
+    if _flips(S, F):
+        split = _split_pin(V, F)
+        if split is not None:
+            S, spread, done = _reweighted(F, share, _TutteSolver(F, n, *split), reweightings, gamma)
+            pin = "extremity loop"
+    return S, InitReport(pin=pin, reweightings=done, log_area_spread=spread, flips=_flips(S, F))
 
+
+def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):
+    """Solve, lift, and re-solve with area-ratio weights; the best bijective map found.
+
+    Returns ``(S, spread, re-solves done)``; ``S`` has flips only when no bijective map was
+    found (with ``give_up_on_flips``, as soon as the plain map flips).
+    """
     def lift(X):
-        """Best stereographic scale (a Möbius dilation) for the planar embedding ``X``."""
-        result = minimize_scalar(lambda t: _log_area_spread(inverse_stereographic(X, np.exp(t)), F, share)[0],
-                                 bounds=(-3.0, 12.0), method="bounded", options={"xatol": 1e-2})
-        S = inverse_stereographic(X, np.exp(result.x))
+        """Best height of the pinned loop on the sphere (a Möbius dilation of the bulk)."""
+        def spread_at(t):
+            return _log_area_spread(lift_to_sphere(X, solver.cap, np.exp(t)), F, share)[0]
+
+        result = minimize_scalar(spread_at, bounds=(np.log(1e-5), np.log(np.pi / 2 - 1e-3)), method="bounded",
+                                 options={"xatol": 1e-2})
+        S = lift_to_sphere(X, solver.cap, np.exp(result.x))
         return S, *_log_area_spread(S, F, share)
 
     weights = np.ones(len(solver.table.edges))
     S, spread, log_ratio = lift(solver.solve(weights))
-    flips = _flips(S, F)
-    # Best bijective map so far (None until one is found: very crowded plain Tutte maps can
-    # flip tiny triangles in floating point, which the first re-solves then spread out).
-    best = (S, spread) if flips == 0 else None
-    done = 0
+    best = (S, spread) if _flips(S, F) == 0 else None
+    if best is None and give_up_on_flips:
+        return S, spread, 0
     step = gamma
     face_edges = solver.table.face_edge.ravel()
     edge_faces = np.bincount(face_edges, minlength=len(weights))
-    while done < reweightings or (best is None and done < 4 * reweightings + 8):
+    for _ in range(reweightings):
         edge_log_ratio = np.bincount(face_edges, weights=np.repeat(log_ratio, 3), minlength=len(weights)) / edge_faces
-        trial_weights = weights * np.exp(step * edge_log_ratio)
+        trial_weights = weights * np.exp(step * np.clip(edge_log_ratio, -20.0, 20.0))
         trial_weights /= np.exp(np.mean(np.log(trial_weights)))
         trial, trial_spread, trial_log_ratio = lift(solver.solve(trial_weights))
-        done += 1
         if trial_spread < spread:
             S, spread, log_ratio, weights = trial, trial_spread, trial_log_ratio, trial_weights
             step = min(1.5 * step, 1.0)
@@ -119,7 +285,7 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
             step *= 0.5
     if best is not None:
         S, spread = best
-    return S, InitReport(removed_face=removed, reweightings=done, log_area_spread=spread, flips=_flips(S, F))
+    return S, spread, reweightings
 
 
 def _flips(S, F):

@@ -28,7 +28,8 @@ class OCTAWAVE_OT_parameterize(bpy.types.Operator):
         default="trsp",
     )
     iterations: IntProperty(
-        name="Iterations", description="Most trust-region iterations to run", default=40, min=1, max=500)
+        name="Iterations", description="Most trust-region iterations to run (it stops earlier once converged)",
+        default=100, min=1, max=1000)
     add_shape_key: BoolProperty(
         name="Sphere Shape Key",
         description="Also add the shape key 'OW Sphere', so the mesh morphs onto its sphere map as its value goes to 1",

@@ -19,7 +19,8 @@ def add_parser(sub):
     parser.add_argument("--out", "-o", required=True, metavar="SPHERE.obj", help="output OBJ of sphere positions")
     parser.add_argument("--method", choices=("trsp", "conformal"), default="trsp",
                         help="trust-region map (default) or the Tutte/stereographic baseline")
-    parser.add_argument("--iterations", type=int, default=40, help="most trust-region iterations (default 40)")
+    parser.add_argument("--iterations", type=int, default=100,
+                        help="most trust-region iterations; it stops earlier once converged (default 100)")
     cli.add_mesh_options(parser)
     return parser
 

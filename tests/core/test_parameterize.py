@@ -58,8 +58,7 @@ SHARED = ["sphere.obj", "spot_low_resolution.obj", "decimated-knight.off", "cow.
           "decimated-max.obj", "fandisk.off", "armadillo.obj"]
 
 
-@pytest.mark.parametrize("name", SHARED + [pytest.param("horse.ply", marks=pytest.mark.xfail(
-    strict=True, reason="Tutte start of the horse has floating-point flips (issue 3 note)"))])
+@pytest.mark.parametrize("name", SHARED)
 def test_shared_meshes_map_bijectively_with_a_good_round_trip(name):
     V, F = load(data_path("meshes", name))
     S, report = parameterize(V, F)
@@ -68,3 +67,14 @@ def test_shared_meshes_map_bijectively_with_a_good_round_trip(name):
     assert report["within_4x"] >= 0.99
     psnr = vertex_errors(V, readback_matrix(S, 257) @ (bake_matrix(S, F, 257) @ V))["psnr"]
     assert psnr >= 50
+
+
+def test_horse_extremities_get_a_bijective_start_and_a_45_db_round_trip():
+    # A single pinned face crowds the horse's legs below float precision; the extremity
+    # loop pin must take over. 40 iterations keep the test short (the default runs to 100).
+    V, F = load(data_path("meshes", "horse.ply"))
+    S, report = parameterize(V, F, max_iterations=40)
+    assert report["init_pin"] == "extremity loop"
+    assert report["flips"] == 0 and abs(report["total_area"] - 4 * np.pi) < 1e-6
+    psnr = vertex_errors(V, readback_matrix(S, 257) @ (bake_matrix(S, F, 257) @ V))["psnr"]
+    assert psnr >= 45
