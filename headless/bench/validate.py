@@ -4,22 +4,12 @@ import glob
 import os
 import time
 
-from addon.core.mesh_files import read_off
 from addon.core.validate import validate_mesh
+
+from .data import load
 
 NAME = "validate"
 DESCRIPTION = "core validation: verdict and seconds per shared mesh"
-
-
-def load(path):
-    """Arrays of a shared mesh without Blender (OFF directly; OBJ/PLY via the bpy importers)."""
-    if path.endswith(".off"):
-        return read_off(path)
-    from addon.blender.mesh_bridge import mesh_arrays
-    from headless import scene
-
-    (obj,) = scene.load_meshes(path)
-    return mesh_arrays(obj)
 
 
 def run(args):

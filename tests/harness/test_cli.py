@@ -85,6 +85,7 @@ def test_demo_writes_its_report(tmp_path):
     assert result.returncode == 0, result.stderr
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["validation"]["verdict"] == "accepted"
+    assert report["parameterization"]["flips"] == 0 and (tmp_path / "spot_sphere.obj").exists()
 
 
 def test_parameterize_writes_an_independently_checkable_sphere(data, tmp_path):
