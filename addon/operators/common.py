@@ -1,5 +1,26 @@
 """What every OctaWave operator shares: which objects it acts on and why it cannot run."""
 
+from bpy.props import BoolProperty
+
+PARAMETERIZE_METHODS = (
+    ("trsp", "Trust Region", "Trust-region optimization of angle and area distortion (recommended)"),
+    ("conformal", "Tutte Baseline", "Plain Tutte embedding plus stereographic projection, for comparison"),
+)
+
+
+class SelectedMeshesOperator:
+    """Mixin for operators on the selected meshes: the poll, and the Close Holes option."""
+
+    close_holes: BoolProperty(
+        name="Close Holes",
+        description="Accept meshes whose only defect is boundary loops (they are closed temporarily)",
+        default=False,
+    )
+
+    @classmethod
+    def poll(cls, context):
+        return poll_selected_meshes(cls, context)
+
 
 def selected_meshes(context):
     """Selected mesh objects, active object first."""

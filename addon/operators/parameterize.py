@@ -11,7 +11,7 @@ SPHERE_ATTRIBUTE = "octawave_sphere"
 SPHERE_KEY = "OW Sphere"
 
 
-class OCTAWAVE_OT_parameterize(bpy.types.Operator):
+class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, bpy.types.Operator):
     """Map each selected closed genus-0 mesh onto the unit sphere with low angle and area distortion"""
 
     bl_idname = "octawave.parameterize"
@@ -21,10 +21,7 @@ class OCTAWAVE_OT_parameterize(bpy.types.Operator):
     method: EnumProperty(
         name="Method",
         description="How the sphere map is computed",
-        items=(
-            ("trsp", "Trust Region", "Trust-region optimization of angle and area distortion (recommended)"),
-            ("conformal", "Tutte Baseline", "Plain Tutte embedding plus stereographic projection, for comparison"),
-        ),
+        items=common.PARAMETERIZE_METHODS,
         default="trsp",
     )
     iterations: IntProperty(
@@ -35,15 +32,6 @@ class OCTAWAVE_OT_parameterize(bpy.types.Operator):
         description="Also add the shape key 'OW Sphere', so the mesh morphs onto its sphere map as its value goes to 1",
         default=True,
     )
-    close_holes: BoolProperty(
-        name="Close Holes",
-        description="Accept meshes whose only defect is boundary loops (they are closed temporarily)",
-        default=False,
-    )
-
-    @classmethod
-    def poll(cls, context):
-        return common.poll_selected_meshes(cls, context)
 
     def execute(self, context):
         from ..core.parameterize import ParameterizationError, parameterize
@@ -91,12 +79,4 @@ def write_sphere(obj, V, S, report, add_shape_key):
 
 classes = (OCTAWAVE_OT_parameterize,)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -3,27 +3,17 @@
 import json
 
 import bpy
-from bpy.props import BoolProperty
 
 from . import common
 
 
-class OCTAWAVE_OT_validate(bpy.types.Operator):
+class OCTAWAVE_OT_validate(common.SelectedMeshesOperator, bpy.types.Operator):
     """Check that each selected mesh is one closed, manifold, genus-0 surface"""
 
     bl_idname = "octawave.validate"
     bl_label = "Validate Mesh"
     bl_options = {"REGISTER", "UNDO"}
 
-    close_holes: BoolProperty(
-        name="Close Holes",
-        description="Accept meshes whose only defect is boundary loops (they are closed temporarily)",
-        default=False,
-    )
-
-    @classmethod
-    def poll(cls, context):
-        return common.poll_selected_meshes(cls, context)
 
     def execute(self, context):
         from ..blender import mesh_bridge
@@ -47,12 +37,4 @@ class OCTAWAVE_OT_validate(bpy.types.Operator):
 
 classes = (OCTAWAVE_OT_validate,)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -5,6 +5,8 @@ import json
 import bpy
 from bpy.props import BoolProperty, EnumProperty, PointerProperty, StringProperty
 
+from ..operators.common import PARAMETERIZE_METHODS
+
 
 class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
     """What OctaWave last measured on one object (read by the panel and the harness)."""
@@ -50,10 +52,7 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
     parameterize_method: EnumProperty(
         name="Method",
         description="How the sphere map is computed",
-        items=(
-            ("trsp", "Trust Region", "Trust-region optimization of angle and area distortion (recommended)"),
-            ("conformal", "Tutte Baseline", "Plain Tutte embedding plus stereographic projection, for comparison"),
-        ),
+        items=PARAMETERIZE_METHODS,
         default="trsp",
     )
     add_sphere_key: BoolProperty(
