@@ -105,3 +105,31 @@ def new_mesh_object(context, name, V, F):
     obj = bpy.data.objects.new(name, mesh)
     context.collection.objects.link(obj)
     return obj
+
+
+def write_float_image(name, size, rgba, is_data=True):
+    """Create or replace the float image ``name`` (``size × size``) from ``rgba`` (size², 4).
+
+    Row 0 of ``rgba`` is the bottom row, as in Blender's pixel buffer. The image is Non-Color,
+    packed into the .blend and kept with a fake user, so it survives save and reload.
+    """
+    import bpy
+
+    image = bpy.data.images.get(name)
+    if image is not None and (tuple(image.size) != (size, size) or not image.is_float):
+        bpy.data.images.remove(image)
+        image = None
+    if image is None:
+        image = bpy.data.images.new(name, width=size, height=size, alpha=True, float_buffer=True, is_data=is_data)
+    image.colorspace_settings.name = "Non-Color"
+    image.pixels.foreach_set(np.asarray(rgba, dtype=np.float32).ravel())
+    image.pack()
+    image.use_fake_user = True
+    return image
+
+
+def read_image_pixels(image):
+    """Pixels of an image as ``(height·width, 4) float32``, bottom row first."""
+    values = np.empty(image.size[0] * image.size[1] * 4, dtype=np.float32)
+    image.pixels.foreach_get(values)
+    return values.reshape(-1, 4)

@@ -1,8 +1,8 @@
 """Operators (``bpy.ops.octawave.*``); each is thin and calls ``core`` through the bridge."""
 
-from . import parameterize, validate
+from . import bake, parameterize, validate
 
-_modules = (validate, parameterize)
+_modules = (validate, parameterize, bake)
 
 
 def register():

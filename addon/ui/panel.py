@@ -40,7 +40,19 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         if report is not None:
             draw_parameterization(box, report)
 
-        for number, step in enumerate(PIPELINE[2:], start=3):
+        box = layout.box()
+        box.label(text="3. Geometry Image", icon="IMAGE_DATA")
+        box.prop(settings, "image_size")
+        box.prop(settings, "add_preview")
+        op = box.operator("octawave.bake_geometry_image", icon="RENDER_STILL")
+        op.size = settings.image_size
+        op.add_preview = settings.add_preview
+        op.close_holes = settings.close_holes
+        report = stored_report(obj, "geometry_image") if obj is not None and obj.type == "MESH" else None
+        if report is not None:
+            box.label(text=f"{report['size']}² image, round trip {report['psnr']:.1f} dB psnr")
+
+        for number, step in enumerate(PIPELINE[3:], start=4):
             row = layout.box().row()
             row.enabled = False
             row.label(text=f"{number}. {step}", icon="DOT")

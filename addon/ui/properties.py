@@ -5,6 +5,7 @@ import json
 import bpy
 from bpy.props import BoolProperty, EnumProperty, PointerProperty, StringProperty
 
+from ..operators.bake import IMAGE_SIZES
 from ..operators.common import PARAMETERIZE_METHODS
 
 
@@ -19,6 +20,11 @@ class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
     parameterization_json: StringProperty(
         name="Parameterization Report",
         description="JSON report of the last sphere map of this mesh (flips, distortion, seconds)",
+        default="",
+    )
+    geometry_image_json: StringProperty(
+        name="Geometry Image Report",
+        description="JSON report of the last geometry-image bake of this mesh (size, round-trip error, seconds)",
         default="",
     )
 
@@ -58,6 +64,15 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
     add_sphere_key: BoolProperty(
         name="Sphere Shape Key",
         description="Add the shape key 'OW Sphere' so the mesh can be morphed onto its sphere map to inspect it",
+        default=True,
+    )
+    image_size: EnumProperty(
+        name="Size", description="Side of the square geometry image, 2^k + 1 pixels",
+        items=IMAGE_SIZES, default="257",
+    )
+    add_preview: BoolProperty(
+        name="Preview Image",
+        description="Also write a 0–1 scaled preview of the geometry image for the Image Editor",
         default=True,
     )
 

@@ -29,6 +29,7 @@ def test_panel_draw_runs_every_step_with_reports(scene):
     obj = mesh_object(*shapes.icosphere(1))
     bpy.ops.octawave.validate()
     bpy.ops.octawave.parameterize()
+    bpy.ops.octawave.bake_geometry_image(size="65")
     log = []
     fake = type("P", (), {"layout": _Layout(log)})()
     panel.OCTAWAVE_PT_main.draw(fake, bpy.context)
@@ -36,5 +37,6 @@ def test_panel_draw_runs_every_step_with_reports(scene):
     assert "1. Validate" in labels and "2. Parameterize" in labels
     assert any("flipped triangles" in t for t in labels)
     operators = [args[0] for name, args, kw in log if name == "operator"]
-    assert operators == ["octawave.validate", "octawave.parameterize"]
+    assert operators == ["octawave.validate", "octawave.parameterize", "octawave.bake_geometry_image"]
+    assert any("round trip" in t for t in labels)
     assert obj.name in bpy.data.objects

@@ -21,7 +21,7 @@ def harness(*args, timeout=600):
 def test_help_on_every_command():
     top = harness("--help")
     assert top.returncode == 0 and "info" in top.stdout and "demo" in top.stdout
-    for command in ("info", "parameterize", "demo"):
+    for command in ("info", "parameterize", "bake", "demo"):
         result = harness(command, "--help")
         assert result.returncode == 0 and "--report" in result.stdout, command
 
@@ -117,3 +117,22 @@ def test_parameterize_refuses_torus(data, tmp_path):
     result = harness("parameterize", data("meshes", "bad_input", "torus.obj"), "-o", str(tmp_path / "t.obj"))
     assert result.returncode == 2 and "genus 1" in result.stderr.strip().splitlines()[-1]
     assert not (tmp_path / "t.obj").exists()
+
+
+def test_bake_writes_an_exr_and_reports_the_round_trip(data, tmp_path):
+    out, report_path = tmp_path / "gim.exr", tmp_path / "r.json"
+    result = harness("bake", data("meshes", "spot_low_resolution.obj"), "--size", "129", "-o", str(out),
+                     "--report", str(report_path))
+    assert result.returncode == 0, result.stderr
+    assert out.stat().st_size > 129 * 129 * 4
+    report = json.loads(report_path.read_text())
+    assert report["geometry_image"]["size"] == 129 and report["geometry_image"]["psnr"] > 40
+
+
+@pytest.mark.parametrize("args, message", [(["--size", "100"], "--size must be one of"),
+                                           (["--out", "x.png"], "must name an .exr")])
+def test_bake_refuses_bad_settings(data, args, message):
+    if "--out" not in args:
+        args = args + ["--out", "x.exr"]
+    result = harness("bake", data("meshes", "sphere.obj"), *args)
+    assert result.returncode == 2 and message in result.stderr

@@ -1,0 +1,118 @@
+"""``octawave.bake_geometry_image``: resample a parameterized mesh on the octahedral square."""
+
+import json
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, StringProperty
+
+from . import common
+from .parameterize import SPHERE_ATTRIBUTE
+
+IMAGE_SIZES = tuple((str(n), f"{n} × {n}", f"Geometry image of {n}² samples") for n in (65, 129, 257, 513, 1025))
+
+
+def image_name(obj):
+    return f"OW GIM {obj.name}"
+
+
+class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.Operator):
+    """Bake each selected parameterized mesh into a float geometry image whose pixels are xyz positions"""
+
+    bl_idname = "octawave.bake_geometry_image"
+    bl_label = "Bake Geometry Image"
+    bl_options = {"REGISTER", "UNDO"}
+
+    size: EnumProperty(name="Size", description="Side of the square geometry image, 2^k + 1 pixels",
+                       items=IMAGE_SIZES, default="257")
+    add_preview: BoolProperty(
+        name="Preview Image",
+        description="Also write 'OW GIM <object> Preview', the positions scaled to 0–1 for viewing in the Image Editor",
+        default=True,
+    )
+    filepath: StringProperty(
+        name="Save As",
+        description="Also save the raw geometry image as a 32-bit OpenEXR file here (leave empty to keep it in the .blend only)",
+        default="", subtype="FILE_PATH", options={"SKIP_SAVE"},
+    )
+
+    @classmethod
+    def poll(cls, context):
+        if not common.poll_selected_meshes(cls, context):
+            return False
+        if context.active_object.data.attributes.get(SPHERE_ATTRIBUTE) is None:
+            cls.poll_message_set("Parameterize the mesh first (it has no sphere map)")
+            return False
+        return True
+
+    def execute(self, context):
+        from ..core.geometry_image import BakeError, bake_geometry_image
+
+        size = int(self.size)
+        if self.filepath and not self.filepath.lower().endswith(".exr"):
+            self.report({"ERROR"}, f"Save As must be an .exr file, not {self.filepath}")
+            return {"CANCELLED"}
+        objects = common.selected_meshes(context)
+        progress = common.Progress(context, objects)
+        done = []
+        try:
+            for obj in objects:
+                try:
+                    V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+                    S = _sphere(obj, V_work, F_work)
+                    result = bake_geometry_image(V_work, F_work, S, size, len(V))
+                except (ValueError, BakeError) as error:
+                    self.report({"ERROR"}, f"{obj.name}: {error}")
+                    progress.object_done()
+                    continue
+                _store(obj, result, self.add_preview, self.filepath if len(objects) == 1 else "")
+                done.append(obj)
+                self.report({"INFO"}, f"{obj.name}: {size}² geometry image, round trip {result.report['psnr']:.1f} dB "
+                                      f"psnr, bake {1000 * result.report['bake_seconds']:.0f} ms")
+                progress.object_done()
+        finally:
+            progress.end()
+        return {"FINISHED"} if done else {"CANCELLED"}
+
+
+def _sphere(obj, V_work, F_work):
+    """Sphere positions of the working surface: the stored map, plus fan centres for holes."""
+    import numpy as np
+
+    from ..blender import mesh_bridge
+    from ..core.geometry_image import BakeError
+
+    S = mesh_bridge.read_point_vectors(obj.data, SPHERE_ATTRIBUTE)
+    if S is None or len(S) != len(obj.data.vertices):
+        raise BakeError("the sphere map does not match the mesh any more; run Parameterize again")
+    S = S / np.linalg.norm(S, axis=1, keepdims=True)
+    n = len(S)
+    if len(V_work) > n:  # temporary hole fans: each centre at the mean direction of its loop
+        extra = np.zeros((len(V_work) - n, 3))
+        fans = F_work[np.any(F_work >= n, axis=1)]
+        centre = fans.max(axis=1)
+        for k in range(2):
+            np.add.at(extra, centre - n, S[np.where(fans[:, k] < n, fans[:, k], 0)])
+        S = np.vstack([S, extra / np.linalg.norm(extra, axis=1, keepdims=True)])
+    return S
+
+
+def _store(obj, result, add_preview, filepath):
+    from ..blender import mesh_bridge
+
+    image = mesh_bridge.write_float_image(image_name(obj), result.size, result.rgba())
+    image["octawave_bbox_min"] = result.bbox_min.tolist()
+    image["octawave_bbox_max"] = result.bbox_max.tolist()
+    image["octawave_object"] = obj.name
+    if add_preview:
+        mesh_bridge.write_float_image(image_name(obj) + " Preview", result.size, result.preview_rgba())
+    if filepath:
+        image.filepath_raw = bpy.path.abspath(filepath)
+        image.file_format = "OPEN_EXR"
+        image.save()
+        image.pack()
+    obj.octawave.geometry_image_json = json.dumps(result.report)
+
+
+classes = (OCTAWAVE_OT_bake_geometry_image,)
+
+register, unregister = bpy.utils.register_classes_factory(classes)
