@@ -51,27 +51,16 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.O
         if self.filepath and not self.filepath.lower().endswith(".exr"):
             self.report({"ERROR"}, f"Save As must be an .exr file, not {self.filepath}")
             return {"CANCELLED"}
-        objects = common.selected_meshes(context)
-        progress = common.Progress(context, objects)
-        done = []
-        try:
-            for obj in objects:
-                try:
-                    V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
-                    S = _sphere(obj, V_work, F_work)
-                    result = bake_geometry_image(V_work, F_work, S, size, len(V))
-                except (ValueError, BakeError) as error:
-                    self.report({"ERROR"}, f"{obj.name}: {error}")
-                    progress.object_done()
-                    continue
-                _store(obj, result, self.add_preview, self.filepath if len(objects) == 1 else "")
-                done.append(obj)
-                self.report({"INFO"}, f"{obj.name}: {size}² geometry image, round trip {result.report['psnr']:.1f} dB "
-                                      f"psnr, bake {1000 * result.report['bake_seconds']:.0f} ms")
-                progress.object_done()
-        finally:
-            progress.end()
-        return {"FINISHED"} if done else {"CANCELLED"}
+        save_to = self.filepath if len(common.selected_meshes(context)) == 1 else ""
+
+        def work(obj, progress):
+            V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+            result = bake_geometry_image(V_work, F_work, _sphere(obj, V_work, F_work), size, len(V))
+            _store(obj, result, self.add_preview, save_to)
+            return (f"{size}² geometry image, round trip {result.report['psnr']:.1f} dB psnr, "
+                    f"bake {1000 * result.report['bake_seconds']:.0f} ms")
+
+        return common.run_per_object(self, context, work, (ValueError, BakeError))
 
 
 def _sphere(obj, V_work, F_work):

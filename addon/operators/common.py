@@ -75,3 +75,28 @@ class Progress:
 
     def end(self):
         self.wm.progress_end()
+
+
+def run_per_object(operator, context, work, refusals):
+    """Run ``work(obj, progress) -> message`` on each selected mesh, with a progress bar.
+
+    A refusal (one of the exception types ``refusals``) is reported as an error naming the
+    object and leaves that object untouched; the others go on. Returns the operator result:
+    FINISHED when at least one object was processed.
+    """
+    objects = selected_meshes(context)
+    progress = Progress(context, objects)
+    done = 0
+    try:
+        for obj in objects:
+            try:
+                message = work(obj, progress)
+            except refusals as error:
+                operator.report({"ERROR"}, f"{obj.name}: {error}")
+            else:
+                operator.report({"INFO"}, f"{obj.name}: {message}")
+                done += 1
+            progress.object_done()
+    finally:
+        progress.end()
+    return {"FINISHED"} if done else {"CANCELLED"}

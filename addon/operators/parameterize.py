@@ -37,29 +37,15 @@ class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, bpy.types.Operator
         from ..core.parameterize import ParameterizationError, parameterize
         from ..core.validate import MeshRefused
 
-        objects = common.selected_meshes(context)
-        progress = common.Progress(context, objects)
-        done = []
-        try:
-            for obj in objects:
-                try:
-                    V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
-                    S, report = parameterize(V_work, F_work, method=self.method, max_iterations=self.iterations,
-                                             progress=progress.update)
-                except (MeshRefused, ParameterizationError) as error:
-                    self.report({"ERROR"}, f"{obj.name}: {error}")
-                    progress.object_done()
-                    continue
-                write_sphere(obj, V, S[:len(V)], report, self.add_shape_key)
-                done.append(obj)
-                self.report({"INFO"}, f"{obj.name}: {report['flips']} flipped triangles, "
-                                      f"{100 * report['within_4x']:.1f}% within 4× area, "
-                                      f"angle distortion {report['angle_distortion_mean_deg']:.1f}°, "
-                                      f"{report['seconds']:.2f} s")
-                progress.object_done()
-        finally:
-            progress.end()
-        return {"FINISHED"} if done else {"CANCELLED"}
+        def work(obj, progress):
+            V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+            S, report = parameterize(V_work, F_work, method=self.method, max_iterations=self.iterations,
+                                     progress=progress.update)
+            write_sphere(obj, V, S[:len(V)], report, self.add_shape_key)
+            return (f"{report['flips']} flipped triangles, {100 * report['within_4x']:.1f}% within 4× area, "
+                    f"angle distortion {report['angle_distortion_mean_deg']:.1f}°, {report['seconds']:.2f} s")
+
+        return common.run_per_object(self, context, work, (MeshRefused, ParameterizationError))
 
 
 def write_sphere(obj, V, S, report, add_shape_key):
