@@ -11,23 +11,38 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from .octahedral import check_image_size, pixel_square_coordinates, sphere_to_square, square_to_sphere
+from .vector import cross
 
 CONTAINMENT_TOLERANCE = 1e-12
+NEAREST = 8  # triangle centres tried per point before the exhaustive fallback
+CHUNK = 1 << 16  # points per vectorized batch (bounds memory at large image sizes)
 
 
-def _central_barycentrics(S, F, tri, Q):
-    """Weights ``w`` with ``Σw = 1`` and ``Q ∥ Σ w_k S[F[tri, k]]`` (central projection)."""
-    M = np.transpose(S[F[tri]], (0, 2, 1))  # columns are the corners
-    w = np.linalg.solve(M, Q[..., None])[..., 0]
-    return w / w.sum(axis=1, keepdims=True), w.sum(axis=1)
+def _weights(normals, tris, Q):
+    """Central-projection barycentric weights of points ``Q`` (q, 3) in triangles ``tris`` (q, k).
+
+    ``normals[t, i]`` is the cross product of the two corners other than ``i``, so the raw
+    weight ``normals[t, i]·q`` is the triple product of ``q`` with the opposite edge.
+
+    Returns weights (q, k, 3) normalized to sum 1, and a score (q, k): the smallest weight,
+    ``-inf`` where ``q`` is on the far side of the sphere.
+    """
+    raw = np.einsum("qkij,qj->qki", normals[tris], Q)
+    total = raw.sum(axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = raw / total[..., None]
+    score = np.where(total > 0, w.min(axis=2), -np.inf)
+    return w, score
 
 
 def locate(S, F, Q):
     """The triangle of a spherical triangulation that contains each query point.
 
-    Candidates come from each triangle's circumscribing cap, so the search is exact for
-    triangles of any size. Points on a shared edge or vertex go to the triangle whose
-    smallest weight is largest, so every point lands in exactly one triangle.
+    Each point first tries the triangles with the nearest centres; a point none of them
+    contains (next to a very large triangle) is tested against every triangle whose
+    circumscribing cap can hold it, so the search is exact for triangles of any size.
+    Points on a shared edge or vertex go to the triangle whose smallest weight is largest,
+    so every point lands in exactly one triangle.
 
     Parameters
     ----------
@@ -40,31 +55,30 @@ def locate(S, F, Q):
     tri : (k,) int64        containing triangle
     weights : (k, 3) float  central-projection barycentric weights (clipped to ≥ 0, sum 1)
     """
-    corners = S[F]
-    centres = corners.sum(axis=1)
+    a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
+    normals = np.stack([cross(b, c), cross(c, a), cross(a, b)], axis=1)
+    centres = a + b + c
     centres /= np.linalg.norm(centres, axis=1, keepdims=True)
-    radius = np.linalg.norm(corners - centres[:, None, :], axis=2).max(axis=1) * (1 + 1e-9) + 1e-12
-    tree = cKDTree(Q)
-    hits = tree.query_ball_point(centres, radius, return_sorted=False)
-    lengths = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
-    points = np.fromiter((p for h in hits for p in h), dtype=np.int64, count=int(lengths.sum()))
-    tris = np.repeat(np.arange(len(F)), lengths)
-    w, scale = _central_barycentrics(S, F, tris, Q[points])
-    score = np.where(scale > 0, w.min(axis=1), -np.inf)
-    # Best candidate per point: sort by (point, -score) and keep the first of each point.
-    order = np.lexsort((-score, points))
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = points[order][1:] != points[order][:-1]
-    best = order[first]
-    tri = np.full(len(Q), -1, dtype=np.int64)
-    weights = np.zeros((len(Q), 3))
-    tri[points[best]] = tris[best]
-    weights[points[best]] = w[best]
-    missing = np.flatnonzero(tri < 0)
-    if len(missing):  # only possible for a map that does not cover the sphere
-        nearest = cKDTree(centres).query(Q[missing])[1]
-        tri[missing] = nearest
-        weights[missing] = _central_barycentrics(S, F, nearest, Q[missing])[0]
+    radius = np.max(np.linalg.norm(np.stack([a, b, c], 1) - centres[:, None], axis=2), axis=1)
+    tree = cKDTree(centres)
+    k = min(NEAREST, len(F))
+    tri = np.empty(len(Q), dtype=np.int64)
+    weights = np.empty((len(Q), 3))
+    score = np.empty(len(Q))
+    for start in range(0, len(Q), CHUNK):
+        part = slice(start, start + CHUNK)
+        candidates = tree.query(Q[part], k=k)[1].reshape(-1, k)
+        w, s = _weights(normals, candidates, Q[part])
+        best = np.argmax(s, axis=1)
+        rows = np.arange(len(best))
+        tri[part], weights[part], score[part] = candidates[rows, best], w[rows, best], s[rows, best]
+    for point in np.flatnonzero(score < -CONTAINMENT_TOLERANCE):  # rare: beside a large triangle
+        near = np.asarray(tree.query_ball_point(Q[point], float(radius.max()) * (1 + 1e-9) + 1e-12), dtype=np.int64)
+        near = near[np.linalg.norm(centres[near] - Q[point], axis=1) <= radius[near] * (1 + 1e-9) + 1e-12]
+        if len(near):
+            w, s = _weights(normals, near[None, :], Q[point][None, :])
+            j = int(np.argmax(s[0]))
+            tri[point], weights[point] = near[j], w[0, j]
     weights = np.clip(weights, 0.0, None)
     return tri, weights / weights.sum(axis=1, keepdims=True)
 
