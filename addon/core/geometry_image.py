@@ -28,6 +28,22 @@ class GeometryImage:
         """Raw xyz in RGB, alpha 1: (size², 4) float32."""
         return np.column_stack([self.positions, np.ones(len(self.positions))]).astype(np.float32)
 
+    def remesh(self):
+        """The closed mesh the image describes, ``(V, F)`` (see :mod:`remesh`)."""
+        from .remesh import remesh
+
+        return remesh(self.positions, self.size)
+
+    def normal_rgba(self):
+        """Unit normals of the remeshed surface per pixel, mapped to 0–1 like a normal map."""
+        from .normals import vertex_normals
+        from .remesh import grid_topology
+
+        pixel_vertex, F = grid_topology(self.size)
+        V, _ = self.remesh()
+        N = vertex_normals(V, F)[pixel_vertex]
+        return np.column_stack([0.5 * N + 0.5, np.ones(len(N))]).astype(np.float32)
+
     def preview_rgba(self):
         """Positions scaled into 0–1 by the bounding box, for looking at."""
         extent = np.where(self.bbox_max > self.bbox_min, self.bbox_max - self.bbox_min, 1.0)

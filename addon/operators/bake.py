@@ -29,6 +29,16 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.O
         description="Also write 'OW GIM <object> Preview', the positions scaled to 0–1 for viewing in the Image Editor",
         default=True,
     )
+    add_normals: BoolProperty(
+        name="Normal Image",
+        description="Also write 'OW GIM <object> Normals': the remeshed surface's normals as a 0–1 normal map",
+        default=False,
+    )
+    add_remesh: BoolProperty(
+        name="Remeshed Object",
+        description="Also create '<object> GIM remesh', the closed regular mesh the geometry image describes",
+        default=False,
+    )
     filepath: StringProperty(
         name="Save As",
         description="Also save the raw geometry image as a 32-bit OpenEXR file here (leave empty to keep it in the .blend only)",
@@ -45,6 +55,7 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.O
         return True
 
     def execute(self, context):
+        from ..blender import mesh_bridge
         from ..core.geometry_image import BakeError, bake_geometry_image
 
         size = int(self.size)
@@ -57,6 +68,10 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.O
             V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
             result = bake_geometry_image(V_work, F_work, _sphere(obj, V_work, F_work), size, len(V))
             _store(obj, result, self.add_preview, save_to)
+            if self.add_normals:
+                mesh_bridge.write_float_image(image_name(obj) + " Normals", size, result.normal_rgba())
+            if self.add_remesh:
+                write_remesh(context, obj, result)
             return (f"{size}² geometry image, round trip {result.report['psnr']:.1f} dB psnr, "
                     f"bake {1000 * result.report['bake_seconds']:.0f} ms")
 
@@ -83,6 +98,26 @@ def _sphere(obj, V_work, F_work):
             np.add.at(extra, centre - n, S[np.where(fans[:, k] < n, fans[:, k], 0)])
         S = np.vstack([S, extra / np.linalg.norm(extra, axis=1, keepdims=True)])
     return S
+
+
+def remesh_name(obj):
+    return f"{obj.name} GIM remesh"
+
+
+def write_remesh(context, obj, result):
+    """Create or replace the object ``<object> GIM remesh``, placed like ``obj``."""
+    from ..blender import mesh_bridge
+
+    old = bpy.data.objects.get(remesh_name(obj))
+    if old is not None and old.get("octawave_remesh_of") == obj.name:
+        mesh = old.data
+        bpy.data.objects.remove(old)
+        bpy.data.meshes.remove(mesh)
+    V, F = result.remesh()
+    remeshed = mesh_bridge.new_mesh_object(context, remesh_name(obj), V, F)
+    remeshed.matrix_world = obj.matrix_world
+    remeshed["octawave_remesh_of"] = obj.name
+    return remeshed
 
 
 def _store(obj, result, add_preview, filepath):

@@ -44,9 +44,13 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         box.label(text="3. Geometry Image", icon="IMAGE_DATA")
         box.prop(settings, "image_size")
         box.prop(settings, "add_preview")
+        box.prop(settings, "add_normals")
+        box.prop(settings, "add_remesh")
         op = box.operator("octawave.bake_geometry_image", icon="RENDER_STILL")
         op.size = settings.image_size
         op.add_preview = settings.add_preview
+        op.add_normals = settings.add_normals
+        op.add_remesh = settings.add_remesh
         op.close_holes = settings.close_holes
         report = stored_report(obj, "geometry_image") if obj is not None and obj.type == "MESH" else None
         if report is not None:

@@ -75,6 +75,16 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
         description="Also write a 0–1 scaled preview of the geometry image for the Image Editor",
         default=True,
     )
+    add_normals: BoolProperty(
+        name="Normal Image",
+        description="Also write the remeshed surface's normals as a 0–1 normal-map image",
+        default=False,
+    )
+    add_remesh: BoolProperty(
+        name="Remeshed Object",
+        description="Also create the closed regular mesh the geometry image describes",
+        default=False,
+    )
 
 
 classes = (OCTAWAVE_PG_object_state, OCTAWAVE_PG_settings)

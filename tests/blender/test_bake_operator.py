@@ -74,3 +74,28 @@ def test_refusals_change_nothing(scene, tmp_path):
     with pytest.raises(RuntimeError, match="flipped triangles"):
         bpy.ops.octawave.bake_geometry_image()
     assert fingerprint() == before
+
+
+def test_remesh_object_and_normal_image(scene):
+    from addon.core.validate import validate_mesh
+
+    obj = parameterized_ellipsoid()
+    bpy.ops.octawave.bake_geometry_image(size="65", add_remesh=True, add_normals=True)
+    remeshed = bpy.data.objects[f"{obj.name} GIM remesh"]
+    V, F = mesh_bridge.mesh_arrays(remeshed)
+    assert len(V) == 65 * 65 - 2 * 65 + 3 and validate_mesh(V, F).accepted
+    normals = mesh_bridge.read_image_pixels(bpy.data.images[f"OW GIM {obj.name} Normals"])[:, :3] * 2 - 1
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-4)
+    # re-running replaces its own remesh instead of adding another
+    bpy.ops.octawave.bake_geometry_image(size="65", add_remesh=True)
+    assert sum(o.name.startswith(f"{obj.name} GIM remesh") for o in bpy.data.objects) == 1
+
+
+def test_an_object_the_user_named_like_a_remesh_is_not_replaced(scene):
+    obj = parameterized_ellipsoid()
+    theirs = mesh_object(*shapes.octahedron(), name=f"{obj.name} GIM remesh")
+    bpy.ops.object.select_all(action="DESELECT")
+    obj.select_set(True)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.octawave.bake_geometry_image(size="65", add_remesh=True)
+    assert len(theirs.data.vertices) == 6

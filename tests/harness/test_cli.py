@@ -120,11 +120,15 @@ def test_parameterize_refuses_torus(data, tmp_path):
 
 
 def test_bake_writes_an_exr_and_reports_the_round_trip(data, tmp_path):
-    out, report_path = tmp_path / "gim.exr", tmp_path / "r.json"
+    from tests.meshdata import load
+
+    out, report_path, remesh = tmp_path / "gim.exr", tmp_path / "r.json", tmp_path / "remesh.obj"
     result = harness("bake", data("meshes", "spot_low_resolution.obj"), "--size", "129", "-o", str(out),
-                     "--report", str(report_path))
+                     "--remesh", str(remesh), "--report", str(report_path))
     assert result.returncode == 0, result.stderr
     assert out.stat().st_size > 129 * 129 * 4
+    V, F = load(str(remesh))
+    assert len(V) == 129 * 129 - 2 * 129 + 3 and len(F) == 2 * 128 ** 2
     report = json.loads(report_path.read_text())
     assert report["geometry_image"]["size"] == 129 and report["geometry_image"]["psnr"] > 40
 
