@@ -110,8 +110,13 @@ def readback_matrix(S, size):
     -------
     R : (n, size²) scipy.sparse.csr_matrix, rows sum to 1.
     """
+    return readback_matrix_uv(sphere_to_square(S), size)
+
+
+def readback_matrix_uv(UV, size):
+    """Read-back matrix from unfolded square positions ``UV`` (n, 2) directly."""
     check_image_size(size)
-    UV = sphere_to_square(S)
+    UV = np.clip(np.asarray(UV, dtype=np.float64), -1.0, 1.0)
     g = (UV + 1.0) * 0.5 * (size - 1)  # continuous (col, row)
     cell = np.clip(np.floor(g).astype(np.int64), 0, size - 2)
     f = g - cell
@@ -119,5 +124,5 @@ def readback_matrix(S, size):
     fx, fy = f[:, 0], f[:, 1]
     index = np.stack([row * size + col, row * size + col + 1, (row + 1) * size + col, (row + 1) * size + col + 1], 1)
     weight = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], 1)
-    rows = np.repeat(np.arange(len(S)), 4)
-    return sp.csr_matrix((weight.ravel(), (rows, index.ravel())), shape=(len(S), size * size))
+    rows = np.repeat(np.arange(len(UV)), 4)
+    return sp.csr_matrix((weight.ravel(), (rows, index.ravel())), shape=(len(UV), size * size))

@@ -1,0 +1,82 @@
+"""The ``.owv`` container: magic, version, then CRC-checked chunks (format in docs/owv-format.md).
+
+Every chunk is ``type (4 ASCII bytes) | length (u32 LE) | payload | CRC-32 (u32 LE) of type +
+payload``. Readers never trust a field: lengths are checked against what is left of the
+stream before anything is sliced or allocated.
+"""
+
+import struct
+import zlib
+
+MAGIC = b"OWV\x00"
+VERSION = 1
+MAX_CHUNK = 1 << 30
+
+
+class OwvError(ValueError):
+    """A stream that cannot be decoded; the message says what is wrong and where."""
+
+
+def chunk(kind, payload):
+    """One chunk as bytes."""
+    kind = kind.encode("ascii")
+    return kind + struct.pack("<I", len(payload)) + payload + struct.pack("<I", zlib.crc32(kind + payload))
+
+
+def header_bytes():
+    return MAGIC + struct.pack("<H", VERSION)
+
+
+def read_chunks(data):
+    """Parse a stream into ``[(kind, payload, end offset)]``, checking magic, version and CRCs.
+
+    A stream cut at a chunk boundary is valid (progressive prefixes); one cut inside a chunk,
+    or with a bad CRC, raises :class:`OwvError`.
+    """
+    data = bytes(data)
+    if len(data) < 6 or data[:4] != MAGIC:
+        raise OwvError("not an OctaWave stream (bad magic number)")
+    (version,) = struct.unpack_from("<H", data, 4)
+    if version != VERSION:
+        raise OwvError(f"unsupported .owv version {version} (this reader knows version {VERSION})")
+    chunks, offset = [], 6
+    while offset < len(data):
+        if len(data) - offset < 12:
+            raise OwvError(f"stream truncated inside a chunk header at byte {offset}")
+        kind = data[offset:offset + 4]
+        (length,) = struct.unpack_from("<I", data, offset + 4)
+        if length > MAX_CHUNK or offset + 12 + length > len(data):
+            raise OwvError(f"chunk at byte {offset} claims {length} bytes but the stream has "
+                           f"{max(len(data) - offset - 12, 0)} left (truncated or corrupted)")
+        payload = data[offset + 8:offset + 8 + length]
+        (crc,) = struct.unpack_from("<I", data, offset + 8 + length)
+        if zlib.crc32(kind + payload) != crc:
+            raise OwvError(f"CRC mismatch in chunk at byte {offset} (corrupted stream)")
+        try:
+            name = kind.decode("ascii")
+        except UnicodeDecodeError:
+            raise OwvError(f"chunk at byte {offset} has an invalid type") from None
+        offset += 12 + length
+        chunks.append((name, payload, offset))
+    return chunks
+
+
+class Reader:
+    """Bounds-checked little-endian reads from one chunk payload."""
+
+    def __init__(self, payload, what):
+        self.data, self.offset, self.what = payload, 0, what
+
+    def take(self, count):
+        if count < 0 or self.offset + count > len(self.data):
+            raise OwvError(f"{self.what} chunk is too short")
+        part = self.data[self.offset:self.offset + count]
+        self.offset += count
+        return part
+
+    def unpack(self, fmt):
+        return struct.unpack(fmt, self.take(struct.calcsize(fmt)))
+
+    def blob(self):
+        (length,) = self.unpack("<I")
+        return self.take(length)

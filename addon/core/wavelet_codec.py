@@ -1,0 +1,114 @@
+"""Progressive wavelet coding of a geometry image (DESIGN §Pipeline 4).
+
+Each xyz channel (minus the bounding-box centre) goes through ``pywt.wavedec2`` with symmetric
+extension, which matches the octahedral border's mirror symmetry. All coefficients are
+quantized with one uniform step (rounding: magnitudes below half a step become zero), ranked
+by magnitude, and cut into nested layers: layer ``k`` holds the coefficients ranked between
+the kept counts of layers ``k-1`` and ``k``, so every layer refines the previous ones and the
+stream of a coarse layer is a prefix of the stream of a finer one. A layer's payload is the
+gaps between its coefficients' positions and their zigzag values, as varints, each packed
+with raw LZMA2.
+"""
+
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+import pywt
+
+from . import varint
+from .owv_stream import OwvError, Reader
+
+WAVELET = "bior4.4"
+MAX_SIZE = 4097
+MAX_LEVELS = 12
+
+
+@dataclass
+class Layout:
+    """Shape of the coefficient array of one channel (fixed by size, wavelet and levels)."""
+
+    size: int
+    wavelet: str
+    levels: int
+    shape: tuple
+    slices: list
+
+    @property
+    def count(self):
+        """Coefficients over the three channels."""
+        return 3 * self.shape[0] * self.shape[1]
+
+
+def layout(size, wavelet=WAVELET, levels=None):
+    """The coefficient layout of a ``size × size`` channel (levels default to the maximum)."""
+    if wavelet not in pywt.wavelist(kind="discrete"):
+        raise ValueError(f"unknown wavelet '{wavelet}'")
+    top = pywt.dwt_max_level(size, pywt.Wavelet(wavelet).dec_len)
+    levels = top if levels is None else int(levels)
+    if not 1 <= levels <= min(top, MAX_LEVELS):
+        raise ValueError(f"wavelet levels must be between 1 and {min(top, MAX_LEVELS)} for {size}² and {wavelet}")
+    coefficients = pywt.wavedec2(np.zeros((size, size)), wavelet, mode="symmetric", level=levels)
+    array, slices = pywt.coeffs_to_array(coefficients)
+    return Layout(size, wavelet, levels, array.shape, slices)
+
+
+def analyze(positions, lay, centre):
+    """Geometry image (size², 3) → coefficient vector (3·K,), channel after channel."""
+    image = (np.asarray(positions, dtype=np.float64) - centre).reshape(lay.size, lay.size, 3)
+    parts = []
+    for channel in range(3):
+        coefficients = pywt.wavedec2(image[:, :, channel], lay.wavelet, mode="symmetric", level=lay.levels)
+        parts.append(pywt.coeffs_to_array(coefficients)[0].ravel())
+    return np.concatenate(parts)
+
+
+def synthesize(vector, lay, centre):
+    """Coefficient vector (3·K,) → geometry image (size², 3)."""
+    per_channel = np.asarray(vector, dtype=np.float64).reshape(3, *lay.shape)
+    image = np.empty((lay.size, lay.size, 3))
+    for channel in range(3):
+        coefficients = pywt.array_to_coeffs(per_channel[channel], lay.slices, output_format="wavedec2")
+        image[:, :, channel] = pywt.waverec2(coefficients, lay.wavelet, mode="symmetric")[:lay.size, :lay.size]
+    return image.reshape(-1, 3) + centre
+
+
+def ranked_quantized(vector, step):
+    """Quantized coefficients (int64) and the ranking of the nonzero ones, largest first."""
+    q = np.rint(np.asarray(vector) / step).astype(np.int64)
+    nonzero = np.flatnonzero(q)
+    order = nonzero[np.argsort(-np.abs(q[nonzero]), kind="stable")]
+    return q, order
+
+
+def layer_payload(index, positions, values):
+    """Bytes of one layer: its coefficients' positions (sorted) and quantized values."""
+    order = np.argsort(positions, kind="stable")
+    positions, values = positions[order], values[order]
+    gaps = np.diff(np.concatenate([[-1], positions])) - 1
+    packed_positions = varint.pack(varint.encode(gaps.astype(np.uint64)))
+    packed_values = varint.pack(varint.encode(varint.zigzag(values)))
+    return (struct.pack("<HI", index, len(positions)) + struct.pack("<I", len(packed_positions)) + packed_positions
+            + struct.pack("<I", len(packed_values)) + packed_values)
+
+
+def read_layer(payload, total, expected_index):
+    """Positions and values of one layer payload, every field checked against ``total``."""
+    reader = Reader(payload, "layer")
+    index, count = reader.unpack("<HI")
+    if index != expected_index:
+        raise OwvError(f"layer chunk {expected_index} says it is layer {index} (chunks out of order)")
+    if count > total:
+        raise OwvError(f"layer {index} claims {count} coefficients, more than the image's {total}")
+    try:
+        gaps = varint.decode(varint.unpack(reader.blob(), MAX_BYTES_PER_VARINT * count), count)
+        values = varint.unzigzag(varint.decode(varint.unpack(reader.blob(), MAX_BYTES_PER_VARINT * count), count))
+    except ValueError as error:
+        raise OwvError(f"layer {index}: {error}") from None
+    positions = np.cumsum(gaps.astype(np.int64) + 1) - 1
+    if count and (gaps.max() >= total or positions[-1] >= total):
+        raise OwvError(f"layer {index} addresses a coefficient beyond the image's {total}")
+    return positions, values
+
+
+MAX_BYTES_PER_VARINT = varint.MAX_BYTES
