@@ -134,7 +134,8 @@ def run_operator(operator, **settings):
     try:
         result = getattr(bpy.ops.octawave, operator)(**settings)
     except RuntimeError as error:
-        raise Refused(_first_line(error).removeprefix("Error: ")) from None
+        message = _first_line(error).removeprefix("Error: ")
+        raise Refused(message.split(".poll() ", 1)[-1]) from None
     if "FINISHED" not in result:
         raise Refused(f"octawave.{operator} did not finish ({', '.join(result)})")
     return result

@@ -46,7 +46,7 @@ class Encoded:
 @dataclass
 class Decoded:
     header: StreamHeader
-    layers: int  # layers present in the stream
+    layers: int  # layer chunks present in the stream
     positions: np.ndarray  # geometry image (size², 3) of the requested layer
     faces: np.ndarray = None  # (m, 3) from a self-contained stream
     uv: np.ndarray = None  # (n, 2) unfolded vertex positions from a self-contained stream
@@ -187,8 +187,9 @@ def decode(data, layer=None, all_layers=False):
                 snapshots.append(wavelet_codec.synthesize(vector * header.step, lay, header.centre))
         else:
             raise OwvError(f"unknown chunk type '{kind}'")
-    if layer is not None and layer >= layers:
-        raise OwvError(f"layer {layer} requested, the stream holds {layers}")
+    present = sum(kind == "LAYR" for kind, _, _ in chunks)
+    if layer is not None and layer >= present:
+        raise OwvError(f"layer {layer} requested, the stream holds {present}")
     image = snapshots[-1] if all_layers and snapshots else wavelet_codec.synthesize(vector * header.step, lay,
                                                                                      header.centre)
-    return Decoded(header, layers, image, faces, uv, snapshots)
+    return Decoded(header, present, image, faces, uv, snapshots)

@@ -1,8 +1,8 @@
 """Operators (``bpy.ops.octawave.*``); each is thin and calls ``core`` through the bridge."""
 
-from . import bake, parameterize, validate
+from . import bake, compress, parameterize, validate
 
-_modules = (validate, parameterize, bake)
+_modules = (validate, parameterize, bake, compress)
 
 
 def register():

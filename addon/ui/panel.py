@@ -56,7 +56,23 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         if report is not None:
             box.label(text=f"{report['size']}² image, round trip {report['psnr']:.1f} dB psnr")
 
-        for number, step in enumerate(PIPELINE[3:], start=4):
+        box = layout.box()
+        box.label(text="4. Compress", icon="MOD_DECIM")
+        box.prop(settings, "image_size")
+        box.prop(settings, "compress_keep")
+        box.prop(settings, "compress_self_contained")
+        op = box.operator("octawave.compress", icon="EXPORT")
+        op.size = settings.image_size
+        op.keep = settings.compress_keep
+        op.self_contained = settings.compress_self_contained
+        op.close_holes = settings.close_holes
+        report = stored_report(obj, "compression") if obj is not None and obj.type == "MESH" else None
+        if report is not None:
+            col = box.column(align=True)
+            for layer in report["layers"]:
+                col.label(text=f"{layer['label']}: {layer['bytes']:,} B, {layer['bpv']:.1f} bpv, {layer['psnr']:.1f} dB")
+
+        for number, step in enumerate(PIPELINE[4:], start=5):
             row = layout.box().row()
             row.enabled = False
             row.label(text=f"{number}. {step}", icon="DOT")

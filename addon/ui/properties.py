@@ -22,6 +22,11 @@ class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
         description="JSON report of the last sphere map of this mesh (flips, distortion, seconds)",
         default="",
     )
+    compression_json: StringProperty(
+        name="Compression Report",
+        description="JSON report of the last compression of this mesh (bytes, bpv and errors per layer)",
+        default="",
+    )
     geometry_image_json: StringProperty(
         name="Geometry Image Report",
         description="JSON report of the last geometry-image bake of this mesh (size, round-trip error, seconds)",
@@ -83,6 +88,15 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
     add_remesh: BoolProperty(
         name="Remeshed Object",
         description="Also create the closed regular mesh the geometry image describes",
+        default=False,
+    )
+    compress_keep: StringProperty(
+        name="Layers (%)", default="2,5,10,20",
+        description="Kept percentage of wavelet coefficients per layer, comma-separated, increasing",
+    )
+    compress_self_contained: BoolProperty(
+        name="Self-Contained",
+        description="Store connectivity and vertex positions so the stream decodes without this .blend",
         default=False,
     )
 

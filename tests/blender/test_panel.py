@@ -30,6 +30,7 @@ def test_panel_draw_runs_every_step_with_reports(scene):
     bpy.ops.octawave.validate()
     bpy.ops.octawave.parameterize()
     bpy.ops.octawave.bake_geometry_image(size="65")
+    bpy.ops.octawave.compress(size="65", keep="5,20", measure_surface=False)
     log = []
     fake = type("P", (), {"layout": _Layout(log)})()
     panel.OCTAWAVE_PT_main.draw(fake, bpy.context)
@@ -37,6 +38,8 @@ def test_panel_draw_runs_every_step_with_reports(scene):
     assert "1. Validate" in labels and "2. Parameterize" in labels
     assert any("flipped triangles" in t for t in labels)
     operators = [args[0] for name, args, kw in log if name == "operator"]
-    assert operators == ["octawave.validate", "octawave.parameterize", "octawave.bake_geometry_image"]
+    assert operators == ["octawave.validate", "octawave.parameterize", "octawave.bake_geometry_image",
+                         "octawave.compress"]
+    assert any(t.startswith("20%:") for t in labels)
     assert any("round trip" in t for t in labels)
     assert obj.name in bpy.data.objects

@@ -21,7 +21,7 @@ def harness(*args, timeout=600):
 def test_help_on_every_command():
     top = harness("--help")
     assert top.returncode == 0 and "info" in top.stdout and "demo" in top.stdout
-    for command in ("info", "parameterize", "bake", "demo"):
+    for command in ("info", "parameterize", "bake", "compress", "decode", "demo"):
         result = harness(command, "--help")
         assert result.returncode == 0 and "--report" in result.stdout, command
 
@@ -140,3 +140,47 @@ def test_bake_refuses_bad_settings(data, args, message):
         args = args + ["--out", "x.exr"]
     result = harness("bake", data("meshes", "sphere.obj"), *args)
     assert result.returncode == 2 and message in result.stderr
+
+
+def test_compress_then_decode_every_layer(data, tmp_path):
+    from tests.meshdata import load
+
+    stream, report_path = tmp_path / "spot.owv", tmp_path / "r.json"
+    result = harness("compress", data("meshes", "spot_low_resolution.obj"), "-o", str(stream), "--size", "129",
+                     "--self-contained", "--no-surface-error", "--report", str(report_path))
+    assert result.returncode == 0, result.stderr
+    layers = json.loads(report_path.read_text())["compression"]["layers"]
+    assert [layer["keep"] for layer in layers] == [2, 5, 10, 20]
+    V, F = load(data("meshes", "spot_low_resolution.obj"))
+    data_bytes = stream.read_bytes()
+    for k, layer in enumerate(layers):
+        prefix = tmp_path / f"prefix{k}.owv"
+        prefix.write_bytes(data_bytes[:layer["bytes"]])
+        out = tmp_path / f"layer{k}.obj"
+        decoded = harness("decode", str(prefix), "-o", str(out))
+        assert decoded.returncode == 0, decoded.stderr
+        W, G = load(str(out))
+        assert np.array_equal(G, F) and W.shape == V.shape
+        d = np.linalg.norm(V.max(0) - V.min(0))
+        psnr = 20 * np.log10(d / np.sqrt(np.mean(np.sum((W - V) ** 2, axis=1))))
+        assert psnr == pytest.approx(layer["psnr"], abs=0.2)  # 9-digit OBJ output
+
+
+@pytest.mark.parametrize("args, message", [(["--keep", "5,2"], "must increase"), (["--bpv", "-1"], "positive"),
+                                           (["--quant-bits", "99"], "between 4 and 30")])
+def test_compress_refuses_bad_settings(data, tmp_path, args, message):
+    result = harness("compress", data("meshes", "sphere.obj"), "-o", str(tmp_path / "s.owv"), *args)
+    assert result.returncode == 2 and message in result.stderr
+    assert not (tmp_path / "s.owv").exists()
+
+
+def test_decode_refuses_truncated_and_non_self_contained_streams(data, tmp_path):
+    stream = tmp_path / "s.owv"
+    assert harness("compress", data("meshes", "sphere.obj"), "-o", str(stream), "--size", "65",
+                   "--no-surface-error").returncode == 0
+    result = harness("decode", str(stream), "-o", str(tmp_path / "x.obj"))
+    assert result.returncode == 2 and "not self-contained" in result.stderr
+    (tmp_path / "t.owv").write_bytes(stream.read_bytes()[:50])
+    result = harness("decode", str(tmp_path / "t.owv"), "-o", str(tmp_path / "x.obj"), "--remesh")
+    assert result.returncode == 2 and "truncated" in result.stderr
+    assert harness("decode", str(stream), "-o", str(tmp_path / "r.obj"), "--remesh").returncode == 0

@@ -1,0 +1,107 @@
+"""Compress a parameterized mesh into progressive layers and measure every layer (DESIGN §Metrics)."""
+
+import struct
+
+import numpy as np
+
+from . import compress, wavelet_codec
+from .bake import readback_matrix
+from .geometry_image import bake_geometry_image
+from .metrics import bits_per_vertex, vertex_errors
+from .octahedral import sphere_to_square
+from .owv_stream import read_chunks
+from .remesh import remesh
+from .surface_distance import surface_error
+
+
+def _layer_figures(V, F, R, positions, prefix_bytes, size, samples):
+    figures = {"bytes": prefix_bytes, "bpv": bits_per_vertex(prefix_bytes, len(V))}
+    figures.update(vertex_errors(V, R @ positions))
+    if samples:
+        RV, RF = remesh(positions, size)
+        error = surface_error(V, F, RV, RF, samples=samples)
+        figures.update(surface_rms_over_d=error["rms_over_d"], surface_hausdorff_over_d=error["hausdorff_over_d"],
+                       surface_psnr=error["surface_psnr"])
+    return figures
+
+
+def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=compress.DEFAULT_QUANT_BITS,
+                     self_contained=False, target_bpv=None, target_psnr=None, samples=100_000, n_original=None):
+    """Bake, wavelet-code and measure a mesh with sphere map ``S``.
+
+    Parameters
+    ----------
+    V, F, S : the (closed) surface and its sphere map; the first ``n_original`` vertices are
+        the user's (default all) and the only ones measured and stored.
+    keep : kept percentages, one layer each; ignored when a target is given
+    target_bpv, target_psnr : one layer with the most coefficients under the rate, or the
+        fewest reaching the psnr (at the original vertices)
+    samples : area-uniform samples per surface for the remesh error (0 skips it)
+
+    Returns
+    -------
+    encoded : compress.Encoded
+    layers : list of dict   per layer: keep, coefficients, bytes (prefix), bpv, mse, psnr_seed,
+        psnr, surface_rms_over_d, surface_hausdorff_over_d, surface_psnr
+    images : list of (size², 3) decoded geometry images, one per layer
+    """
+    k = len(V) if n_original is None else n_original
+    image = bake_geometry_image(V, F, S, size, k).positions
+    R = readback_matrix(S[:k], size)
+    mesh = (F, sphere_to_square(S[:k])) if self_contained else None
+    V_user = V[:k]
+    if target_bpv is not None or target_psnr is not None:
+        counts = [_count_for_target(V_user, image, size, quant_bits, mesh, R, target_bpv, target_psnr)]
+        encoded = compress.encode(V_user, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=counts)
+    else:
+        encoded = compress.encode(V_user, image, size, keep=keep, quant_bits=quant_bits, mesh=mesh)
+    decoded = compress.decode(encoded.data, all_layers=True)
+    total = wavelet_codec.layout(size).count
+    layers = []
+    for index, (end, positions) in enumerate(zip(encoded.layer_ends, decoded.layer_positions)):
+        figures = _layer_figures(V_user, F if k == len(V) else None, R, positions, end, size,
+                                 samples if k == len(V) else 0)
+        figures["keep"] = encoded.header.keep[index] if target_bpv is None and target_psnr is None else None
+        layers.append(figures)
+    for figures, count in zip(layers, _layer_counts(encoded, total)):
+        figures["coefficients"] = count
+    return encoded, layers, decoded.layer_positions
+
+
+def _layer_counts(encoded, total):
+    """Coefficients kept up to each layer (cumulative), read back from the layer chunks."""
+    counts = [struct.unpack_from("<HI", payload)[1] for kind, payload, _ in read_chunks(encoded.data) if kind == "LAYR"]
+    return np.cumsum(counts).tolist()
+
+
+def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_psnr):
+    """Binary search over the number of kept coefficients for a rate or quality target."""
+    lay = wavelet_codec.layout(size)
+    centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
+    step = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) / 2 ** quant_bits
+    q, order = wavelet_codec.ranked_quantized(wavelet_codec.analyze(image, lay, centre), step)
+
+    def meets(count):
+        if target_bpv is not None:
+            data = compress.encode(V, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=[count]).data
+            return bits_per_vertex(len(data), len(V)) <= target_bpv
+        vector = np.zeros(lay.count)
+        vector[order[:count]] = q[order[:count]] * step
+        return vertex_errors(V, R @ wavelet_codec.synthesize(vector, lay, centre))["psnr"] >= target_psnr
+
+    lo, hi = 0, len(order)
+    if target_bpv is not None:  # the largest count within the rate
+        if not meets(0):
+            raise ValueError(f"{target_bpv} bpv is below what the stream's header alone costs")
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            lo, hi = (mid, hi) if meets(mid) else (lo, mid - 1)
+        return lo
+    if not meets(hi):  # the smallest count reaching the psnr
+        best = vertex_errors(V, R @ image)["psnr"]
+        raise ValueError(f"{target_psnr} dB psnr is out of reach at this image size (the geometry image itself "
+                         f"reaches {best:.1f} dB); use a larger --size")
+    while lo < hi:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if meets(mid) else (mid + 1, hi)
+    return lo

@@ -1,0 +1,206 @@
+"""``octawave.compress`` and ``octawave.import_owv``: progressive .owv streams and LOD shape keys."""
+
+import json
+import os
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+
+from . import common
+from .bake import IMAGE_SIZES, _sphere
+from .parameterize import SPHERE_ATTRIBUTE
+
+LOD_PREFIX = "OW LOD "
+
+
+def parse_keep(text):
+    """``"2,5,10,20"`` → [2.0, 5.0, 10.0, 20.0]; ValueError naming the problem."""
+    try:
+        values = [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise ValueError(f"kept percentages must be numbers like 2,5,10,20, not {text!r}") from None
+    if not values or any(v <= 0 or v > 100 for v in values) or values != sorted(set(values)):
+        raise ValueError(f"kept percentages must increase and lie in (0, 100], got {text!r}")
+    return values
+
+
+def write_atomically(path, data):
+    """Write through a temporary file and a rename, so a failed write never leaves half a file."""
+    directory = os.path.dirname(os.path.abspath(path))
+    temporary = os.path.join(directory, f".{os.path.basename(path)}.{os.getpid()}.tmp")
+    try:
+        with open(temporary, "wb") as handle:
+            handle.write(data)
+        os.replace(temporary, path)
+    finally:
+        if os.path.exists(temporary):
+            os.remove(temporary)
+
+
+def replace_lod_keys(obj, layers, positions):
+    """Drop this object's earlier ``OW LOD`` keys and write one per layer (value 0)."""
+    from ..blender import mesh_bridge
+
+    keys = obj.data.shape_keys
+    if keys is not None:
+        for block in [b for b in keys.key_blocks if b.name.startswith(LOD_PREFIX)]:
+            obj.shape_key_remove(block)
+    for layer, V in zip(layers, positions):
+        mesh_bridge.write_shape_key(obj, LOD_PREFIX + layer["label"], V)
+
+
+class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
+    """Compress each selected parameterized mesh into progressive wavelet layers, written as LOD shape keys and an .owv stream"""
+
+    bl_idname = "octawave.compress"
+    bl_label = "Compress"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(name="File", description="Where to save the .owv stream (empty: shape keys only)",
+                             default="", subtype="FILE_PATH", options={"SKIP_SAVE"})
+    filter_glob: StringProperty(default="*.owv", options={"HIDDEN"})
+    size: EnumProperty(name="Size", description="Side of the geometry image that is coded", items=IMAGE_SIZES,
+                       default="257")
+    keep: StringProperty(name="Layers (%)", default="2,5,10,20",
+                         description="Kept percentage of wavelet coefficients per layer, comma-separated, increasing")
+    target_bpv: FloatProperty(name="Target Rate (bpv)", default=0.0, min=0.0,
+                              description="When above 0: one layer with the most coefficients within this many bits per vertex")
+    target_psnr: FloatProperty(name="Target PSNR (dB)", default=0.0, min=0.0,
+                               description="When above 0: one layer with the fewest coefficients reaching this psnr")
+    quant_bits: IntProperty(name="Quantizer Bits", default=14, min=4, max=30,
+                            description="Quantizer step is the bounding-box diagonal divided by 2 to this power")
+    self_contained: BoolProperty(name="Self-Contained", default=False,
+                                 description="Store connectivity and vertex positions in the stream so it decodes without the .blend")
+    measure_surface: BoolProperty(name="Measure Remesh Error", default=True,
+                                  description="Measure each layer's remesh surface RMS and Hausdorff error (100k samples; slower)")
+
+    @classmethod
+    def poll(cls, context):
+        if not common.poll_selected_meshes(cls, context):
+            return False
+        if context.active_object.data.attributes.get(SPHERE_ATTRIBUTE) is None:
+            cls.poll_message_set("Parameterize the mesh first (it has no sphere map)")
+            return False
+        return True
+
+    def invoke(self, context, event):
+        if not self.filepath and context.window is not None:  # from the File ▸ Export menu
+            self.filepath = "untitled.owv"
+            context.window_manager.fileselect_add(self)
+            return {"RUNNING_MODAL"}
+        return self.execute(context)
+
+    def execute(self, context):
+        from ..core.bake import readback_matrix
+        from ..core.geometry_image import BakeError
+        from ..core.layers import compress_surface
+
+        try:
+            keep = parse_keep(self.keep)
+        except ValueError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        if self.filepath and not self.filepath.lower().endswith(".owv"):
+            self.report({"ERROR"}, f"the stream must be saved as .owv, not {self.filepath}")
+            return {"CANCELLED"}
+        size = int(self.size)
+        save_to = bpy.path.abspath(self.filepath) if self.filepath and len(common.selected_meshes(context)) == 1 else ""
+
+        def work(obj, progress):
+            V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+            S = _sphere(obj, V_work, F_work)
+            encoded, layers, images = compress_surface(
+                V_work, F_work, S, size, keep=keep, quant_bits=self.quant_bits, self_contained=self.self_contained,
+                target_bpv=self.target_bpv or None, target_psnr=self.target_psnr or None,
+                samples=100_000 if self.measure_surface else 0, n_original=len(V))
+            for layer in layers:
+                layer["label"] = (f"{layer['keep']:g}%" if layer["keep"] is not None
+                                  else f"{layer['bpv']:.1f} bpv" if self.target_bpv else f"{layer['psnr']:.1f} dB")
+            if save_to:
+                write_atomically(save_to, encoded.data)
+            R = readback_matrix(S[:len(V)], size)
+            replace_lod_keys(obj, layers, [R @ image for image in images])
+            obj.octawave.compression_json = json.dumps(
+                {"size": size, "stream_bytes": len(encoded.data), "filepath": save_to, "layers": layers,
+                 "self_contained": self.self_contained})
+            last = layers[-1]
+            return (f"{len(layers)} layers, {len(encoded.data)} bytes; last layer {last['bpv']:.1f} bpv, "
+                    f"{last['psnr']:.1f} dB psnr")
+
+        return common.run_per_object(self, context, work, (ValueError, BakeError, OSError))
+
+
+class OCTAWAVE_OT_import_owv(bpy.types.Operator):
+    """Import an OctaWave .owv stream as a mesh with one shape key per layer"""
+
+    bl_idname = "octawave.import_owv"
+    bl_label = "Import OctaWave (.owv)"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(name="File", description="The .owv stream to import", subtype="FILE_PATH")
+    filter_glob: StringProperty(default="*.owv", options={"HIDDEN"})
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from ..blender import mesh_bridge
+        from ..core.bake import readback_matrix_uv
+        from ..core.compress import decode
+        from ..core.owv_stream import OwvError
+        from ..core.remesh import remesh
+
+        path = bpy.path.abspath(self.filepath)
+        if not os.path.isfile(path):
+            self.report({"ERROR"}, f"no such file: {path}")
+            return {"CANCELLED"}
+        try:
+            with open(path, "rb") as handle:
+                decoded = decode(handle.read(), all_layers=True)
+            size = decoded.header.size
+            if decoded.uv is not None:
+                R = readback_matrix_uv(decoded.uv, size)
+                layers, F = [R @ image for image in decoded.layer_positions], decoded.faces
+            else:
+                F = remesh(decoded.layer_positions[0], size)[1]
+                layers = [remesh(image, size)[0] for image in decoded.layer_positions]
+        except (OwvError, ValueError) as error:
+            self.report({"ERROR"}, f"{os.path.basename(path)}: {error}")
+            return {"CANCELLED"}
+        name = os.path.splitext(os.path.basename(path))[0]
+        obj = mesh_bridge.new_mesh_object(context, name, layers[-1], F)
+        labels = [{"label": f"{k:g}%"} for k in decoded.header.keep][:len(layers)]
+        if len(labels) < len(layers):
+            labels = [{"label": f"layer {i}"} for i in range(len(layers))]
+        replace_lod_keys(obj, labels, layers)
+        for other in context.view_layer.objects:
+            other.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        self.report({"INFO"}, f"{name}: {decoded.layers} layers, {len(layers[-1])} vertices")
+        return {"FINISHED"}
+
+
+def menu_import(self, context):
+    self.layout.operator(OCTAWAVE_OT_import_owv.bl_idname, text="OctaWave (.owv)")
+
+
+def menu_export(self, context):
+    self.layout.operator(OCTAWAVE_OT_compress.bl_idname, text="OctaWave (.owv)")
+
+
+classes = (OCTAWAVE_OT_compress, OCTAWAVE_OT_import_owv)
+_register, _unregister = bpy.utils.register_classes_factory(classes)
+
+
+def register():
+    _register()
+    bpy.types.TOPBAR_MT_file_import.append(menu_import)
+    bpy.types.TOPBAR_MT_file_export.append(menu_export)
+
+
+def unregister():
+    bpy.types.TOPBAR_MT_file_export.remove(menu_export)
+    bpy.types.TOPBAR_MT_file_import.remove(menu_import)
+    _unregister()

@@ -1,0 +1,74 @@
+"""``compress MESH -o OUT.owv``: progressive wavelet layers of a mesh, with every layer measured."""
+
+import os
+
+from addon.blender import mesh_bridge
+from addon.operators.parameterize import SPHERE_ATTRIBUTE
+from addon.ui.properties import stored_report
+
+from .. import cli, scene
+from ..errors import Refused
+from .bake import SIZES
+
+
+def _percentages(text):
+    try:
+        values = [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise Refused(f"--keep takes comma-separated percentages like 2,5,10,20, not {text!r}") from None
+    if not values or any(v <= 0 or v > 100 for v in values) or values != sorted(set(values)):
+        raise Refused(f"--keep percentages must increase and lie in (0, 100], got {text!r}")
+    return values
+
+
+def add_parser(sub):
+    parser = sub.add_parser("compress", help="compress a mesh into a progressive .owv stream",
+                            description="Parameterize MESH if needed, bake its geometry image and code it in "
+                                        "nested wavelet layers; the report lists each layer with the length of "
+                                        "the stream prefix that decodes to it.")
+    parser.add_argument("mesh", metavar="MESH")
+    parser.add_argument("-o", "--out", required=True, metavar="OUT.owv")
+    target = parser.add_mutually_exclusive_group()
+    target.add_argument("--keep", default="2,5,10,20", help="kept percentage of coefficients per layer (default 2,5,10,20)")
+    target.add_argument("--bpv", type=float, help="one layer with the most coefficients within this rate (bits per vertex)")
+    target.add_argument("--psnr", type=float, help="one layer with the fewest coefficients reaching this psnr (dB)")
+    parser.add_argument("--size", type=int, default=257, help=f"geometry image side, one of {', '.join(map(str, SIZES))}")
+    parser.add_argument("--quant-bits", type=int, default=14, help="quantizer step = bounding-box diagonal / 2^bits (default 14)")
+    parser.add_argument("--self-contained", action="store_true",
+                        help="also store connectivity and unfolded vertex positions, so decode needs no .blend")
+    parser.add_argument("--no-surface-error", action="store_true", help="skip the remesh surface error (faster)")
+    cli.add_mesh_options(parser)
+    return parser
+
+
+def run(args):
+    if args.size not in SIZES:
+        raise Refused(f"--size must be one of {', '.join(map(str, SIZES))}, not {args.size}")
+    if not args.out.lower().endswith(".owv"):
+        raise Refused(f"--out must name an .owv file, not {args.out}")
+    if not 4 <= args.quant_bits <= 30:
+        raise Refused(f"--quant-bits must be between 4 and 30, not {args.quant_bits}")
+    for name in ("bpv", "psnr"):
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            raise Refused(f"--{name} must be positive, not {value}")
+    keep = _percentages(args.keep)
+    objects = scene.load_meshes(args.mesh)
+    if len(objects) != 1:
+        raise Refused(f"{os.path.basename(args.mesh)} holds {len(objects)} meshes; compress takes one")
+    (obj,) = objects
+    if mesh_bridge.read_point_vectors(obj.data, SPHERE_ATTRIBUTE) is None:
+        scene.run_operator("parameterize", close_holes=args.close_holes, add_shape_key=False)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    scene.run_operator("compress", filepath=os.path.abspath(args.out), size=str(args.size),
+                       keep=",".join(f"{k:g}" for k in keep), target_bpv=args.bpv or 0.0,
+                       target_psnr=args.psnr or 0.0, quant_bits=args.quant_bits,
+                       self_contained=args.self_contained, measure_surface=not args.no_surface_error,
+                       close_holes=args.close_holes)
+    report = stored_report(obj, "compression")
+    for layer in report["layers"]:
+        surface = f", surface psnr {layer['surface_psnr']:.2f} dB" if "surface_psnr" in layer else ""
+        print(f"  layer {layer['label']}: {layer['bytes']} bytes ({layer['bpv']:.2f} bpv), psnr {layer['psnr']:.2f} dB, "
+              f"mse {layer['mse']:.3g}, psnr_seed {layer['psnr_seed']:.2f}{surface}")
+    print(f"-> {args.out} ({os.path.getsize(args.out)} bytes)")
+    return {"command": "compress", "mesh": args.mesh, "out": args.out, "compression": report}

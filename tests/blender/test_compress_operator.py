@@ -1,0 +1,75 @@
+import os
+
+import bpy
+import numpy as np
+import pytest
+
+from addon.ui.properties import stored_report
+from tests import shapes
+from tests.blender.helpers import fingerprint, mesh_object
+
+
+def parameterized(scale=(2.0, 1.0, 0.5)):
+    V, F = shapes.icosphere(3)
+    obj = mesh_object(V * np.array(scale), F)
+    bpy.ops.octawave.parameterize(add_shape_key=False)
+    return obj
+
+
+def test_compress_writes_lod_keys_stream_and_report(scene, tmp_path):
+    obj = parameterized()
+    path = str(tmp_path / "ellipsoid.owv")
+    assert bpy.ops.octawave.compress(filepath=path, size="65", keep="5,20,100", measure_surface=False) == {"FINISHED"}
+    names = [k.name for k in obj.data.shape_keys.key_blocks]
+    assert names == ["Basis", "OW LOD 5%", "OW LOD 20%", "OW LOD 100%"]
+    assert all(k.value == 0.0 for k in obj.data.shape_keys.key_blocks[1:])
+    report = stored_report(obj, "compression")
+    assert [layer["bytes"] for layer in report["layers"]] == sorted(layer["bytes"] for layer in report["layers"])
+    assert report["layers"][-1]["bytes"] == os.path.getsize(path) == report["stream_bytes"]
+    psnr = [layer["psnr"] for layer in report["layers"]]
+    assert psnr == sorted(psnr) and psnr[-1] > 40
+
+
+def test_rerun_replaces_its_lod_keys_and_keeps_the_artists(scene):
+    obj = parameterized()
+    obj.shape_key_add(name="Basis")
+    obj.shape_key_add(name="Smile")
+    bpy.ops.octawave.compress(size="65", keep="5,20", measure_surface=False)
+    bpy.ops.octawave.compress(size="65", keep="10", measure_surface=False)
+    assert [k.name for k in obj.data.shape_keys.key_blocks] == ["Basis", "Smile", "OW LOD 10%"]
+
+
+def test_import_of_a_self_contained_stream_recreates_the_mesh(scene, tmp_path):
+    obj = parameterized()
+    path = str(tmp_path / "e.owv")
+    bpy.ops.octawave.compress(filepath=path, size="65", keep="5,100", self_contained=True, measure_surface=False)
+    V = np.array([v.co[:] for v in obj.data.vertices])
+    assert bpy.ops.octawave.import_owv(filepath=path) == {"FINISHED"}
+    imported = bpy.context.active_object
+    assert imported.name == "e" and len(imported.data.vertices) == len(V)
+    W = np.array([v.co[:] for v in imported.data.vertices])
+    assert np.sqrt(np.mean(np.sum((W - V) ** 2, axis=1))) < 0.02
+    assert [k.name for k in imported.data.shape_keys.key_blocks][1:] == ["OW LOD 5%", "OW LOD 100%"]
+
+
+def test_import_refuses_a_corrupted_stream_and_changes_nothing(scene, tmp_path):
+    obj = parameterized()
+    path = tmp_path / "e.owv"
+    bpy.ops.octawave.compress(filepath=str(path), size="65", keep="5", measure_surface=False)
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    before = fingerprint()
+    with pytest.raises(RuntimeError, match="CRC"):
+        bpy.ops.octawave.import_owv(filepath=str(path))
+    assert fingerprint() == before
+
+
+@pytest.mark.parametrize("settings, message", [({"keep": "20,5"}, "increase"), ({"filepath": "x.zip"}, ".owv"),
+                                               ({"target_psnr": 200.0}, "out of reach")])
+def test_bad_settings_are_refused_without_changes(scene, settings, message):
+    parameterized()
+    before = fingerprint()
+    with pytest.raises(RuntimeError, match=message):
+        bpy.ops.octawave.compress(size="65", measure_surface=False, **settings)
+    assert fingerprint() == before
