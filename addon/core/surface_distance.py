@@ -15,7 +15,9 @@ def sample_surface(V, F, count, seed=0):
     V = np.asarray(V, dtype=np.float64)
     area = 0.5 * np.linalg.norm(cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
     rng = np.random.default_rng(seed)
-    tri = rng.choice(len(F), size=count, p=area / area.sum())
+    total = area.sum()
+    # A collapsed surface (a very coarse layer can be a point) has no area to weight by.
+    tri = rng.choice(len(F), size=count, p=area / total if total > 0 and np.isfinite(total) else None)
     r1, r2 = np.sqrt(rng.random(count)), rng.random(count)
     a, b, c = V[F[tri, 0]], V[F[tri, 1]], V[F[tri, 2]]
     return (1 - r1)[:, None] * a + (r1 * (1 - r2))[:, None] * b + (r1 * r2)[:, None] * c
@@ -44,6 +46,11 @@ def closest_points_on_triangles(P, A, B, C):
         result = np.where(edge_ab[:, None], A + ab * (d1 / (d1 - d3))[:, None], result)
         result = np.where(((d3 >= 0) & (d4 <= d3))[:, None], B, result)
         result = np.where(((d1 <= 0) & (d2 <= 0))[:, None], A, result)
+    degenerate = ~np.isfinite(result).all(axis=1)  # zero-area triangles: nearest of their corners
+    if degenerate.any():
+        corners = np.stack([A[degenerate], B[degenerate], C[degenerate]], axis=1)
+        nearest = np.argmin(np.linalg.norm(corners - P[degenerate][:, None], axis=2), axis=1)
+        result[degenerate] = corners[np.arange(len(nearest)), nearest]
     return result
 
 

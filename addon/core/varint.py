@@ -5,7 +5,7 @@ import lzma
 import numpy as np
 
 MAX_BYTES = 10  # a u64 needs at most 10 seven-bit groups
-_FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME}]
+_FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 6}]  # 9 gains nothing here and is 4x slower
 
 
 def zigzag(values):

@@ -24,3 +24,12 @@ def test_offset_sphere_distance():
     d = 2.0 * np.sqrt(3) * np.abs(V).max()  # bbox diagonal of the unit sphere
     assert 0.008 / d < error["rms_over_d"] < 0.0125 / d
     assert error["hausdorff_over_d"] >= error["rms_over_d"]
+
+
+def test_degenerate_triangles_fall_back_to_their_nearest_corner():
+    A = np.array([[0.0, 0, 0]])
+    P = np.array([[2.0, 0.5, 0]])
+    result = closest_points_on_triangles(P, A, A.copy(), np.array([[1.0, 0, 0]]))
+    assert np.isfinite(result).all()
+    flat = closest_points_on_triangles(P, A, A.copy(), A.copy())
+    assert np.allclose(flat, A)
