@@ -17,7 +17,7 @@ from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
 
 DEFAULT_KEEP = (2.0, 5.0, 10.0, 20.0)
-DEFAULT_QUANT_BITS = 14
+DEFAULT_QUANT_BITS = 12
 MAX_VERTICES = 50_000_000
 MAX_FACES = 100_000_000
 MAX_LAYERS = 64

@@ -26,18 +26,24 @@ MAX_LEVELS = 12
 
 @dataclass
 class Layout:
-    """Shape of the coefficient array of one channel (fixed by size, wavelet and levels)."""
+    """Where the coefficients of one channel sit (fixed by size, wavelet and levels).
+
+    ``scan`` lists the flat indices of the real coefficients in ``pywt.coeffs_to_array``'s
+    array (which has padding), subband by subband from coarse to fine; the coefficient vector
+    interleaves the three channels along that scan, so neighbours in the vector are alike.
+    """
 
     size: int
     wavelet: str
     levels: int
     shape: tuple
     slices: list
+    scan: np.ndarray
 
     @property
     def count(self):
         """Coefficients over the three channels."""
-        return 3 * self.shape[0] * self.shape[1]
+        return 3 * len(self.scan)
 
 
 def layout(size, wavelet=WAVELET, levels=None):
@@ -50,25 +56,30 @@ def layout(size, wavelet=WAVELET, levels=None):
         raise ValueError(f"wavelet levels must be between 1 and {min(top, MAX_LEVELS)} for {size}² and {wavelet}")
     coefficients = pywt.wavedec2(np.zeros((size, size)), wavelet, mode="symmetric", level=levels)
     array, slices = pywt.coeffs_to_array(coefficients)
-    return Layout(size, wavelet, levels, array.shape, slices)
+    index = np.arange(array.size).reshape(array.shape)
+    bands = [slices[0]] + [detail[key] for detail in slices[1:] for key in ("da", "ad", "dd")]
+    scan = np.concatenate([index[band].ravel() for band in bands])
+    return Layout(size, wavelet, levels, array.shape, slices, scan)
 
 
 def analyze(positions, lay, centre):
-    """Geometry image (size², 3) → coefficient vector (3·K,), channel after channel."""
+    """Geometry image (size², 3) → coefficient vector (3·K,), channels interleaved along the scan."""
     image = (np.asarray(positions, dtype=np.float64) - centre).reshape(lay.size, lay.size, 3)
     parts = []
     for channel in range(3):
         coefficients = pywt.wavedec2(image[:, :, channel], lay.wavelet, mode="symmetric", level=lay.levels)
-        parts.append(pywt.coeffs_to_array(coefficients)[0].ravel())
-    return np.concatenate(parts)
+        parts.append(pywt.coeffs_to_array(coefficients)[0].ravel()[lay.scan])
+    return np.stack(parts, axis=1).ravel()
 
 
 def synthesize(vector, lay, centre):
     """Coefficient vector (3·K,) → geometry image (size², 3)."""
-    per_channel = np.asarray(vector, dtype=np.float64).reshape(3, *lay.shape)
+    per_channel = np.asarray(vector, dtype=np.float64).reshape(-1, 3)
     image = np.empty((lay.size, lay.size, 3))
     for channel in range(3):
-        coefficients = pywt.array_to_coeffs(per_channel[channel], lay.slices, output_format="wavedec2")
+        array = np.zeros(lay.shape)
+        array.ravel()[lay.scan] = per_channel[:, channel]
+        coefficients = pywt.array_to_coeffs(array, lay.slices, output_format="wavedec2")
         image[:, :, channel] = pywt.waverec2(coefficients, lay.wavelet, mode="symmetric")[:lay.size, :lay.size]
     return image.reshape(-1, 3) + centre
 

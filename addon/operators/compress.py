@@ -67,7 +67,7 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
                               description="When above 0: one layer with the most coefficients within this many bits per vertex")
     target_psnr: FloatProperty(name="Target PSNR (dB)", default=0.0, min=0.0,
                                description="When above 0: one layer with the fewest coefficients reaching this psnr")
-    quant_bits: IntProperty(name="Quantizer Bits", default=14, min=4, max=30,
+    quant_bits: IntProperty(name="Quantizer Bits", default=12, min=4, max=30,
                             description="Quantizer step is the bounding-box diagonal divided by 2 to this power")
     self_contained: BoolProperty(name="Self-Contained", default=False,
                                  description="Store connectivity and vertex positions in the stream so it decodes without the .blend")

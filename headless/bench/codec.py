@@ -48,7 +48,7 @@ def draco_points(V, F, samples):
     return points
 
 
-def our_points(V, F, S, samples, sizes=(129, 257), quant_bits=(10, 12)):
+def our_points(V, F, S, samples, sizes=(129, 257), quant_bits=(8, 10)):
     points = []
     for size in sizes:
         for bits in quant_bits:
@@ -114,13 +114,13 @@ def run(args):
         _, layers, _ = compress_surface(V, F, S, 257, samples=0)
         rows += [[name, len(V), len(F), f"{l['keep']:g}%", l["mse"], l["psnr_seed"], l["psnr"], l["bpv"], l["bytes"]]
                  for l in layers]
-    tables.append({"title": "Table 1 analogue (257², geometry only, 14-bit quantizer)",
+    tables.append({"title": "Table 1 analogue (257², geometry only, 12-bit quantizer)",
                    "columns": ["mesh", "V", "F", "kept", "mse", "psnr_seed", "psnr", "bpv", "bytes"], "rows": rows})
 
     V, F, S = maps["bunny.obj"]
     goal = []
-    for size in (65, 129, 257):
-        for bits in (10, 12, 14):
+    for size in (129, 257):
+        for bits in (7, 8, 9, 10, 12):
             try:
                 _, layers, _ = compress_surface(V, F, S, size, quant_bits=bits, target_bpv=8 * 8192 / len(V), samples=0)
             except ValueError:

@@ -33,7 +33,7 @@ def add_parser(sub):
     target.add_argument("--bpv", type=float, help="one layer with the most coefficients within this rate (bits per vertex)")
     target.add_argument("--psnr", type=float, help="one layer with the fewest coefficients reaching this psnr (dB)")
     parser.add_argument("--size", type=int, default=257, help=f"geometry image side, one of {', '.join(map(str, SIZES))}")
-    parser.add_argument("--quant-bits", type=int, default=14, help="quantizer step = bounding-box diagonal / 2^bits (default 14)")
+    parser.add_argument("--quant-bits", type=int, default=12, help="quantizer step = bounding-box diagonal / 2^bits (default 12)")
     parser.add_argument("--self-contained", action="store_true",
                         help="also store connectivity and unfolded vertex positions, so decode needs no .blend")
     parser.add_argument("--no-surface-error", action="store_true", help="skip the remesh surface error (faster)")
