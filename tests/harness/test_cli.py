@@ -184,3 +184,13 @@ def test_decode_refuses_truncated_and_non_self_contained_streams(data, tmp_path)
     result = harness("decode", str(tmp_path / "t.owv"), "-o", str(tmp_path / "x.obj"), "--remesh")
     assert result.returncode == 2 and "truncated" in result.stderr
     assert harness("decode", str(stream), "-o", str(tmp_path / "r.obj"), "--remesh").returncode == 0
+
+
+def test_same_input_gives_byte_identical_streams_across_processes(data, tmp_path):
+    streams = []
+    for k in range(2):
+        out = tmp_path / f"s{k}.owv"
+        assert harness("compress", data("meshes", "spot_low_resolution.obj"), "-o", str(out), "--size", "65",
+                       "--self-contained", "--no-surface-error").returncode == 0
+        streams.append(out.read_bytes())
+    assert streams[0] == streams[1]

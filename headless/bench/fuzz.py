@@ -1,0 +1,94 @@
+"""Hostile streams: ten thousand mutated .owv streams; crashes, hangs and memory blow-ups."""
+
+import time
+import tracemalloc
+
+import numpy as np
+
+from addon.core import compress, owv_stream
+from addon.core.geometry_image import bake_geometry_image
+from addon.core.octahedral import sphere_to_square
+from addon.core.owv_stream import OwvError
+
+NAME = "fuzz"
+DESCRIPTION = "decoder robustness: mutated streams (truncation, bit flips, resealed edits, chunk swaps, random headers)"
+
+
+def _ellipsoid_stream():
+    t = (1 + 5 ** 0.5) / 2
+    V = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
+                  [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], dtype=float)
+    F = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+                  [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
+                  [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
+    S = V / np.linalg.norm(V, axis=1, keepdims=True)
+    V = S * np.array([2.0, 1.0, 0.5])
+    image = bake_geometry_image(V, F, S, 65).positions
+    return compress.encode(V, image, 65, keep=(5, 20, 100), mesh=(F, sphere_to_square(S))).data
+
+
+def mutations(data, rng, count):
+    """Yield ``(kind, mutated stream)``."""
+    import struct
+    import zlib
+
+    def reseal(blob):
+        out, offset = bytearray(blob[:6]), 6
+        while offset + 12 <= len(blob):
+            (length,) = struct.unpack_from("<I", blob, offset + 4)
+            end = offset + 8 + length
+            if end + 4 > len(blob):
+                break
+            body = blob[offset:end]
+            out += body + struct.pack("<I", zlib.crc32(body[:4] + body[8:]))
+            offset = end + 4
+        return bytes(out + blob[offset:])
+
+    chunks = owv_stream.read_chunks(data)
+    for _ in range(count):
+        kind = int(rng.integers(5))
+        blob = bytearray(data)
+        if kind == 0:
+            yield "truncation", bytes(blob[:rng.integers(len(blob))])
+        elif kind == 1:
+            for _ in range(rng.integers(1, 8)):
+                blob[rng.integers(len(blob))] ^= 1 << int(rng.integers(8))
+            yield "bit flips", bytes(blob)
+        elif kind == 2:
+            for _ in range(rng.integers(1, 4)):
+                blob[rng.integers(6, len(blob))] = int(rng.integers(256))
+            yield "resealed edits", reseal(bytes(blob))
+        elif kind == 3:
+            order = rng.permutation(len(chunks))
+            yield "chunk swaps", owv_stream.header_bytes() + b"".join(
+                owv_stream.chunk(chunks[i][0], chunks[i][1]) for i in order)
+        else:
+            payload = rng.integers(0, 256, size=int(rng.integers(0, 96)), dtype=np.uint8).tobytes()
+            yield "random header", owv_stream.header_bytes() + owv_stream.chunk("HEAD", payload) + bytes(blob[6:])
+
+
+def run(args):
+    data = _ellipsoid_stream()
+    rng = np.random.default_rng(12_345)
+    total = 1000 if args.quick else 10_000
+    stats = {}
+    tracemalloc.start()
+    for kind, blob in mutations(data, rng, total):
+        row = stats.setdefault(kind, {"cases": 0, "decoded": 0, "refused": 0, "crashes": 0, "slowest": 0.0})
+        row["cases"] += 1
+        started = time.perf_counter()
+        try:
+            compress.decode(blob)
+            row["decoded"] += 1
+        except OwvError:
+            row["refused"] += 1
+        except Exception as error:  # noqa: BLE001 — counting exactly these is the point
+            row["crashes"] += 1
+            print(f"  crash ({kind}): {type(error).__name__}: {error}")
+        row["slowest"] = max(row["slowest"], time.perf_counter() - started)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    rows = [[kind, r["cases"], r["decoded"], r["refused"], r["crashes"], r["slowest"]] for kind, r in sorted(stats.items())]
+    return [{"title": f"{total} mutated streams (peak traced memory {peak / 2 ** 20:.1f} MiB; goal: 0 crashes, "
+                      "no decode over 2 s, under 1 GiB)",
+             "columns": ["mutation", "cases", "decoded", "refused", "crashes", "slowest decode (s)"], "rows": rows}]
