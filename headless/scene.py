@@ -139,3 +139,17 @@ def run_operator(operator, **settings):
     if "FINISHED" not in result:
         raise Refused(f"octawave.{operator} did not finish ({', '.join(result)})")
     return result
+
+
+def load_parameterized(path, command, close_holes):
+    """Load the single mesh of ``path`` and give it a sphere map unless it has one already."""
+    from addon.blender import mesh_bridge
+    from addon.operators.parameterize import SPHERE_ATTRIBUTE
+
+    objects = load_meshes(path)
+    if len(objects) != 1:
+        raise Refused(f"{os.path.basename(path)} holds {len(objects)} meshes; {command} takes one")
+    (obj,) = objects
+    if mesh_bridge.read_point_vectors(obj.data, SPHERE_ATTRIBUTE) is None:
+        run_operator("parameterize", close_holes=close_holes, add_shape_key=False)
+    return obj

@@ -47,12 +47,7 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.O
 
     @classmethod
     def poll(cls, context):
-        if not common.poll_selected_meshes(cls, context):
-            return False
-        if context.active_object.data.attributes.get(SPHERE_ATTRIBUTE) is None:
-            cls.poll_message_set("Parameterize the mesh first (it has no sphere map)")
-            return False
-        return True
+        return common.poll_parameterized(cls, context)
 
     def execute(self, context):
         from ..blender import mesh_bridge

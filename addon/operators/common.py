@@ -2,6 +2,8 @@
 
 from bpy.props import BoolProperty
 
+SPHERE_ATTRIBUTE = "octawave_sphere"  # the point attribute that holds the sphere map
+
 PARAMETERIZE_METHODS = (
     ("trsp", "Trust Region", "Trust-region optimization of angle and area distortion (recommended)"),
     ("conformal", "Tutte Baseline", "Plain Tutte embedding plus stereographic projection, for comparison"),
@@ -39,6 +41,16 @@ def poll_selected_meshes(cls, context):
         return False
     if not selected_meshes(context):
         cls.poll_message_set("Select at least one mesh object")
+        return False
+    return True
+
+
+def poll_parameterized(cls, context):
+    """``poll`` body for operators that need the active mesh's sphere map."""
+    if not poll_selected_meshes(cls, context):
+        return False
+    if context.active_object.data.attributes.get(SPHERE_ATTRIBUTE) is None:
+        cls.poll_message_set("Parameterize the mesh first (it has no sphere map)")
         return False
     return True
 

@@ -8,7 +8,6 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 
 from . import common
 from .bake import IMAGE_SIZES, _sphere
-from .parameterize import SPHERE_ATTRIBUTE
 
 LOD_PREFIX = "OW LOD "
 
@@ -76,12 +75,7 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if not common.poll_selected_meshes(cls, context):
-            return False
-        if context.active_object.data.attributes.get(SPHERE_ATTRIBUTE) is None:
-            cls.poll_message_set("Parameterize the mesh first (it has no sphere map)")
-            return False
-        return True
+        return common.poll_parameterized(cls, context)
 
     def invoke(self, context, event):
         if not self.filepath and context.window is not None:  # from the File ▸ Export menu

@@ -7,7 +7,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty
 
 from . import common
 
-SPHERE_ATTRIBUTE = "octawave_sphere"
+SPHERE_ATTRIBUTE = common.SPHERE_ATTRIBUTE
 SPHERE_KEY = "OW Sphere"
 
 

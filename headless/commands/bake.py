@@ -7,7 +7,6 @@ import bpy
 from addon.blender import mesh_bridge
 from addon.core.mesh_files import write_obj
 from addon.operators.bake import remesh_name
-from addon.operators.parameterize import SPHERE_ATTRIBUTE
 from addon.ui.properties import stored_report
 
 from .. import cli, scene
@@ -36,12 +35,7 @@ def run(args):
         raise Refused(f"--out must name an .exr file, not {args.out}")
     if args.remesh and not args.remesh.lower().endswith(".obj"):
         raise Refused(f"--remesh must name an .obj file, not {args.remesh}")
-    objects = scene.load_meshes(args.mesh)
-    if len(objects) != 1:
-        raise Refused(f"{os.path.basename(args.mesh)} holds {len(objects)} meshes; bake takes one")
-    (obj,) = objects
-    if mesh_bridge.read_point_vectors(obj.data, SPHERE_ATTRIBUTE) is None:
-        scene.run_operator("parameterize", close_holes=args.close_holes, add_shape_key=False)
+    obj = scene.load_parameterized(args.mesh, "bake", args.close_holes)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     scene.run_operator("bake_geometry_image", size=str(args.size), filepath=os.path.abspath(args.out),
                        close_holes=args.close_holes, add_remesh=bool(args.remesh))

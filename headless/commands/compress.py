@@ -2,23 +2,12 @@
 
 import os
 
-from addon.blender import mesh_bridge
-from addon.operators.parameterize import SPHERE_ATTRIBUTE
+from addon.operators.compress import parse_keep
 from addon.ui.properties import stored_report
 
 from .. import cli, scene
 from ..errors import Refused
 from .bake import SIZES
-
-
-def _percentages(text):
-    try:
-        values = [float(part) for part in text.split(",") if part.strip()]
-    except ValueError:
-        raise Refused(f"--keep takes comma-separated percentages like 2,5,10,20, not {text!r}") from None
-    if not values or any(v <= 0 or v > 100 for v in values) or values != sorted(set(values)):
-        raise Refused(f"--keep percentages must increase and lie in (0, 100], got {text!r}")
-    return values
 
 
 def add_parser(sub):
@@ -52,13 +41,11 @@ def run(args):
         value = getattr(args, name)
         if value is not None and not value > 0:
             raise Refused(f"--{name} must be positive, not {value}")
-    keep = _percentages(args.keep)
-    objects = scene.load_meshes(args.mesh)
-    if len(objects) != 1:
-        raise Refused(f"{os.path.basename(args.mesh)} holds {len(objects)} meshes; compress takes one")
-    (obj,) = objects
-    if mesh_bridge.read_point_vectors(obj.data, SPHERE_ATTRIBUTE) is None:
-        scene.run_operator("parameterize", close_holes=args.close_holes, add_shape_key=False)
+    try:
+        keep = parse_keep(args.keep)
+    except ValueError as error:
+        raise Refused(f"--keep: {error}") from None
+    obj = scene.load_parameterized(args.mesh, "compress", args.close_holes)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     scene.run_operator("compress", filepath=os.path.abspath(args.out), size=str(args.size),
                        keep=",".join(f"{k:g}" for k in keep), target_bpv=args.bpv or 0.0,
