@@ -86,6 +86,10 @@ def test_demo_writes_its_report(tmp_path):
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["validation"]["verdict"] == "accepted"
     assert report["parameterization"]["flips"] == 0 and (tmp_path / "spot_sphere.obj").exists()
+    assert report["geometry_image"]["psnr"] > 55 and (tmp_path / "spot_gim.exr").exists()
+    assert [layer["keep"] for layer in report["compression"]["layers"]] == [2, 5, 10, 20]
+    assert (tmp_path / "spot.owv").stat().st_size == report["compression"]["stream_bytes"]
+    assert (tmp_path / "spot.blend").exists() and (tmp_path / "spot_remesh.obj").exists()
 
 
 def test_parameterize_writes_an_independently_checkable_sphere(data, tmp_path):
