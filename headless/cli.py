@@ -11,9 +11,9 @@ EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 2
 
 
 def _commands():
-    from .commands import bake, compress, decode, demo, info, parameterize
+    from .commands import bake, batch, compress, decode, demo, info, parameterize
 
-    return (info, parameterize, bake, compress, decode, demo)
+    return (info, parameterize, bake, compress, decode, batch, demo)
 
 
 def build_parser():

@@ -21,7 +21,7 @@ def harness(*args, timeout=600):
 def test_help_on_every_command():
     top = harness("--help")
     assert top.returncode == 0 and "info" in top.stdout and "demo" in top.stdout
-    for command in ("info", "parameterize", "bake", "compress", "decode", "demo"):
+    for command in ("info", "parameterize", "bake", "compress", "decode", "batch", "demo"):
         result = harness(command, "--help")
         assert result.returncode == 0 and "--report" in result.stdout, command
 
@@ -198,3 +198,18 @@ def test_same_input_gives_byte_identical_streams_across_processes(data, tmp_path
                        "--self-contained", "--no-surface-error").returncode == 0
         streams.append(out.read_bytes())
     assert streams[0] == streams[1]
+
+
+def test_batch_keeps_going_past_refused_files_and_summarizes(data, tmp_path):
+    out = tmp_path / "batch"
+    result = harness("batch", data("meshes", "bad_input", "torus.obj"), data("meshes", "sphere.obj"),
+                     "--command", "parameterize", "--out", str(out), "--jobs", "2")
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines()[-1] == (
+        "octawave batch: refused: 1 of 2 inputs failed or were refused (see summary.json)")
+    summary = json.loads((out / "summary.json").read_text())
+    status = {os.path.basename(r["input"]): (r["status"], r["reason"]) for r in summary["results"]}
+    assert status["sphere.obj"] == ("ok", None) and status["torus.obj"][0] == "refused"
+    assert "genus 1" in status["torus.obj"][1]
+    assert (out / "sphere.obj").exists() and (out / "sphere.json").exists()
+    assert "[2/2]" in result.stdout
