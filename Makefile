@@ -3,7 +3,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 VENV42 := .venv42
 
-.PHONY: demo test test-main test-42 build bench clean
+.PHONY: demo test test-main test-42 test-blender build bench clean
 
 $(VENV)/.installed: requirements.txt
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
@@ -20,14 +20,18 @@ $(VENV42)/.installed: requirements-blender42.txt
 demo: $(VENV)/.installed
 	$(VENV)/bin/python -m headless demo
 
-# The whole suite: Blender 5.0 module, then the Blender 4.2 LTS module (the manifest's floor).
-test: test-main test-42
+# The whole suite: Blender 5.0 module, the Blender 4.2 LTS module (the manifest's floor), then
+# the operator and harness tests inside Debian 13's Blender 4.3.2 binary (needs root).
+test: test-main test-42 test-blender
 
 test-main: $(VENV)/.installed
 	$(VENV)/bin/python -m pytest -q
 
 test-42: $(VENV42)/.installed
 	$(VENV42)/bin/python -m pytest -q
+
+test-blender: $(VENV)/.installed
+	tools/debian_blender.sh
 
 build: $(VENV)/.installed
 	$(VENV)/bin/python tools/build_extension.py

@@ -20,9 +20,13 @@ def ensure_addon():
     import addon
 
     addon.register()
-    # Unregister before the interpreter exits: the Blender 4.2 module segfaults at exit
-    # while Python-defined classes are still registered.
-    atexit.register(addon.unregister)
+    # The Blender 4.2 bpy module segfaults at exit while Python-defined classes are still
+    # registered, so unregister first there; a Blender binary cleans up by itself (and
+    # unregistering from atexit can crash it).
+    from .launch import in_blender_binary
+
+    if not in_blender_binary():
+        atexit.register(addon.unregister)
 
 
 def empty_scene():

@@ -4,11 +4,11 @@ import glob
 import json
 import os
 import subprocess
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
 from ..errors import Refused
+from ..launch import harness_command
 from ..scene import MESH_SUFFIXES
 
 OUTPUT_SUFFIX = {"info": None, "parameterize": ".obj", "bake": ".exr", "compress": ".owv"}
@@ -46,7 +46,7 @@ def expand(inputs):
 def _one(command, path, out, close_holes):
     stem = os.path.splitext(os.path.basename(path))[0]
     report = os.path.join(out, f"{stem}.json")
-    argv = [sys.executable, "-m", "headless", command, path, "--report", report]
+    argv = harness_command() + [command, path, "--report", report]
     if OUTPUT_SUFFIX[command]:
         argv += ["--out", os.path.join(out, stem + OUTPUT_SUFFIX[command])]
     if close_holes:

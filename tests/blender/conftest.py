@@ -5,6 +5,11 @@ bpy = pytest.importorskip("bpy")
 
 @pytest.fixture(scope="session")
 def addon_registered():
+    """Register OctaWave from this source tree, unless an installed extension already is
+    (inside a Blender binary the tests then exercise the installed copy)."""
+    if hasattr(bpy.types, "OCTAWAVE_OT_validate"):
+        yield
+        return
     import addon
 
     addon.register()

@@ -3,7 +3,6 @@
 import json
 import os
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,8 +13,10 @@ pytest.importorskip("bpy")
 
 
 def harness(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "headless", *args], cwd=REPO, capture_output=True,
-                          text=True, timeout=timeout)
+    """The harness in a new process: ``python -m headless`` (bpy module) or ``blender -b … run.py``."""
+    from headless.launch import harness_command
+
+    return subprocess.run([*harness_command(), *args], cwd=REPO, capture_output=True, text=True, timeout=timeout)
 
 
 def test_help_on_every_command():

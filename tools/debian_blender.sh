@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Run the operator and harness tests inside Debian 13's own Blender binary (4.3.2, Python 3.13,
+# numpy 2.2), with OctaWave installed from the built cp313 zip by Blender's extension tool.
+# The Debian root is made with debootstrap when missing (about 1.9 GB, a minute or two).
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+root="${OCTAWAVE_DEBIAN_ROOT:-/var/cache/octawave/debian13}"
+data="${OCTAWAVE_DATA:-$(dirname "$repo")/shared/data}"
+python="${PYTHON:-$repo/.venv/bin/python}"
+
+if [ ! -x "$root/usr/bin/blender" ]; then
+  command -v debootstrap >/dev/null || { apt-get update -qq && apt-get install -y -qq debootstrap >/dev/null; }
+  mkdir -p "$root"
+  debootstrap --variant=minbase trixie "$root" http://deb.debian.org/debian >/dev/null
+  mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
+  chroot "$root" /bin/bash -c "export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && \
+    apt-get install -y -qq --no-install-recommends blender python3-numpy python3-pytest >/dev/null"
+fi
+mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
+ln -sf /proc/self/mounts "$root/etc/mtab"  # Blender lists mounted file systems at start-up
+
+"$python" "$repo/tools/build_extension.py" --platforms linux-x64 --pythons 3.13 --out "$repo/build/dist313" >/dev/null
+zip_file="$(ls "$repo"/build/dist313/octawave-*-linux_x64.zip)"
+
+work="$root/work"
+rm -rf "$work" && mkdir -p "$work/octawave" "$work/shared"
+cp -a "$repo/addon" "$repo/headless" "$repo/tests" "$repo/assets" "$repo/pyproject.toml" "$work/octawave/"
+cp -a "$data" "$work/shared/data"
+cp "$zip_file" "$work/"
+
+chroot "$root" /bin/bash -c "
+  set -e
+  export HOME=/tmp/octawave-home OCTAWAVE_DATA=/work/shared/data
+  rm -rf \$HOME && mkdir -p \$HOME
+  blender --version | head -1
+  blender --command extension install-file -r user_default -e /work/$(basename "$zip_file") 2>/dev/null | tail -1
+  cd /work/octawave
+  blender -b --python-exit-code 1 --python tests/run_in_blender.py -- -q -p no:cacheprovider tests/blender tests/harness
+"
