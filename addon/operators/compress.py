@@ -135,6 +135,8 @@ class OCTAWAVE_OT_import_owv(bpy.types.Operator):
     filter_glob: StringProperty(default="*.owv", options={"HIDDEN"})
 
     def invoke(self, context, event):
+        if self.filepath:  # dropped on the viewport
+            return self.execute(context)
         context.window_manager.fileselect_add(self)
         return {"RUNNING_MODAL"}
 
@@ -176,6 +178,19 @@ class OCTAWAVE_OT_import_owv(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class OCTAWAVE_FH_owv(bpy.types.FileHandler):
+    """Drop an .owv file on the 3D viewport to import it."""
+
+    bl_idname = "OCTAWAVE_FH_owv"
+    bl_label = "OctaWave stream"
+    bl_import_operator = "octawave.import_owv"
+    bl_file_extensions = ".owv"
+
+    @classmethod
+    def poll_drop(cls, context):
+        return context.area is not None and context.area.type == "VIEW_3D"
+
+
 def menu_import(self, context):
     self.layout.operator(OCTAWAVE_OT_import_owv.bl_idname, text="OctaWave (.owv)")
 
@@ -184,7 +199,7 @@ def menu_export(self, context):
     self.layout.operator(OCTAWAVE_OT_compress.bl_idname, text="OctaWave (.owv)")
 
 
-classes = (OCTAWAVE_OT_compress, OCTAWAVE_OT_import_owv)
+classes = (OCTAWAVE_OT_compress, OCTAWAVE_OT_import_owv, OCTAWAVE_FH_owv)
 _register, _unregister = bpy.utils.register_classes_factory(classes)
 
 

@@ -73,3 +73,11 @@ def test_bad_settings_are_refused_without_changes(scene, settings, message):
     with pytest.raises(RuntimeError, match=message):
         bpy.ops.octawave.compress(size="65", measure_surface=False, **settings)
     assert fingerprint() == before
+
+
+def test_owv_files_have_a_drop_handler_and_menu_entries(scene):
+    handler = bpy.types.OCTAWAVE_FH_owv
+    assert handler.bl_import_operator == "octawave.import_owv" and handler.bl_file_extensions == ".owv"
+    for menu, name in ((bpy.types.TOPBAR_MT_file_import, "menu_import"), (bpy.types.TOPBAR_MT_file_export, "menu_export")):
+        entries = menu._dyn_ui_initialize()
+        assert any(f.__name__ == name and f.__module__.endswith("operators.compress") for f in entries), name
