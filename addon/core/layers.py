@@ -56,19 +56,18 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
     else:
         encoded = compress.encode(V_user, image, size, keep=keep, quant_bits=quant_bits, mesh=mesh)
     decoded = compress.decode(encoded.data, all_layers=True)
-    total = wavelet_codec.layout(size).count
     layers = []
     for index, (end, positions) in enumerate(zip(encoded.layer_ends, decoded.layer_positions)):
         figures = _layer_figures(V_user, F if k == len(V) else None, R, positions, end, size,
                                  samples if k == len(V) else 0)
         figures["keep"] = encoded.header.keep[index] if target_bpv is None and target_psnr is None else None
         layers.append(figures)
-    for figures, count in zip(layers, _layer_counts(encoded, total)):
+    for figures, count in zip(layers, _layer_counts(encoded)):
         figures["coefficients"] = count
     return encoded, layers, decoded.layer_positions
 
 
-def _layer_counts(encoded, total):
+def _layer_counts(encoded):
     """Coefficients kept up to each layer (cumulative), read back from the layer chunks."""
     counts = [struct.unpack_from("<HI", payload)[1] for kind, payload, _ in read_chunks(encoded.data) if kind == "LAYR"]
     return np.cumsum(counts).tolist()

@@ -20,8 +20,8 @@ from . import varint
 from .owv_stream import OwvError, Reader
 
 WAVELET = "bior4.4"
-MAX_SIZE = 4097
 MAX_LEVELS = 12
+MAX_BYTES_PER_VARINT = varint.MAX_BYTES
 
 
 @dataclass
@@ -121,5 +121,3 @@ def read_layer(payload, total, expected_index):
         raise OwvError(f"layer {index} addresses a coefficient beyond the image's {total}")
     return positions, values
 
-
-MAX_BYTES_PER_VARINT = varint.MAX_BYTES

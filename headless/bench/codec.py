@@ -13,7 +13,6 @@ from addon.core.geometry_image import bake_geometry_image
 from addon.core.layers import compress_surface
 from addon.core.metrics import bbox_diagonal, bits_per_vertex
 from addon.core.parameterize import parameterize
-from addon.core.remesh import remesh
 from addon.core.surface_distance import surface_error
 
 from .data import load, mesh_path

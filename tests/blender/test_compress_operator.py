@@ -53,7 +53,7 @@ def test_import_of_a_self_contained_stream_recreates_the_mesh(scene, tmp_path):
 
 
 def test_import_refuses_a_corrupted_stream_and_changes_nothing(scene, tmp_path):
-    obj = parameterized()
+    parameterized()
     path = tmp_path / "e.owv"
     bpy.ops.octawave.compress(filepath=str(path), size="65", keep="5", measure_surface=False)
     data = bytearray(path.read_bytes())
