@@ -41,6 +41,7 @@ class Encoded:
     data: bytes
     layer_ends: list  # byte length of the prefix that decodes to each layer
     header: StreamHeader
+    layer_counts: list  # coefficients kept up to and including each layer
 
 
 @dataclass
@@ -117,6 +118,12 @@ def _read_mesh(payload, header):
     return F, UV
 
 
+def quantizer(V, quant_bits):
+    """Centre subtracted before the transform and quantizer step: box centre, diagonal / 2^bits."""
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    return 0.5 * (lo + hi), float(np.linalg.norm(hi - lo)) / 2 ** quant_bits
+
+
 def encode(V, positions, size, keep=DEFAULT_KEEP, quant_bits=DEFAULT_QUANT_BITS, wavelet=wavelet_codec.WAVELET,
            levels=None, mesh=None, counts=None):
     """Compress a geometry image.
@@ -143,8 +150,7 @@ def encode(V, positions, size, keep=DEFAULT_KEEP, quant_bits=DEFAULT_QUANT_BITS,
         raise ValueError("quantizer bits must be between 4 and 30")
     lay = wavelet_codec.layout(size, wavelet, levels)
     lo, hi = V.min(axis=0), V.max(axis=0)
-    centre = 0.5 * (lo + hi)
-    step = float(np.linalg.norm(hi - lo)) / 2 ** quant_bits
+    centre, step = quantizer(V, quant_bits)
     q, order = wavelet_codec.ranked_quantized(wavelet_codec.analyze(positions, lay, centre), step)
     if counts is None:
         counts = [min(int(round(k / 100 * lay.count)), len(order)) for k in keep]
@@ -152,13 +158,14 @@ def encode(V, positions, size, keep=DEFAULT_KEEP, quant_bits=DEFAULT_QUANT_BITS,
     data = owv_stream.header_bytes() + owv_stream.chunk("HEAD", _header_payload(header))
     if mesh is not None:
         data += owv_stream.chunk("MESH", _mesh_payload(*mesh))
-    ends, start = [], 0
+    ends, kept, start = [], [], 0
     for index, count in enumerate(counts):
         chosen = order[start:count]
         data += owv_stream.chunk("LAYR", wavelet_codec.layer_payload(index, chosen, q[chosen]))
         ends.append(len(data))
         start = max(start, count)
-    return Encoded(data, ends, header)
+        kept.append(start)
+    return Encoded(data, ends, header, kept)
 
 
 def decode(data, layer=None, all_layers=False):

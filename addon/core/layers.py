@@ -1,7 +1,5 @@
 """Compress a parameterized mesh into progressive layers and measure every layer (DESIGN §Metrics)."""
 
-import struct
-
 import numpy as np
 
 from . import compress, wavelet_codec
@@ -9,7 +7,6 @@ from .bake import readback_matrix
 from .geometry_image import bake_geometry_image
 from .metrics import bits_per_vertex, vertex_errors
 from .octahedral import sphere_to_square
-from .owv_stream import read_chunks
 from .remesh import remesh
 from .surface_distance import surface_error
 
@@ -43,7 +40,7 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
     encoded : compress.Encoded
     layers : list of dict   per layer: keep, coefficients, bytes (prefix), bpv, mse, psnr_seed,
         psnr, surface_rms_over_d, surface_hausdorff_over_d, surface_psnr
-    images : list of (size², 3) decoded geometry images, one per layer
+    vertices : list of (n_original, 3) each decoded layer read back at the user's vertices
     """
     k = len(V) if n_original is None else n_original
     image = bake_geometry_image(V, F, S, size, k).positions
@@ -62,22 +59,15 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
                                  samples if k == len(V) else 0)
         figures["keep"] = encoded.header.keep[index] if target_bpv is None and target_psnr is None else None
         layers.append(figures)
-    for figures, count in zip(layers, _layer_counts(encoded)):
+    for figures, count in zip(layers, encoded.layer_counts):
         figures["coefficients"] = count
-    return encoded, layers, decoded.layer_positions
-
-
-def _layer_counts(encoded):
-    """Coefficients kept up to each layer (cumulative), read back from the layer chunks."""
-    counts = [struct.unpack_from("<HI", payload)[1] for kind, payload, _ in read_chunks(encoded.data) if kind == "LAYR"]
-    return np.cumsum(counts).tolist()
+    return encoded, layers, [R @ positions for positions in decoded.layer_positions]
 
 
 def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_psnr):
     """Binary search over the number of kept coefficients for a rate or quality target."""
     lay = wavelet_codec.layout(size)
-    centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
-    step = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) / 2 ** quant_bits
+    centre, step = compress.quantizer(V, quant_bits)
     q, order = wavelet_codec.ranked_quantized(wavelet_codec.analyze(image, lay, centre), step)
 
     def meets(count):

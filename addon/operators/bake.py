@@ -85,12 +85,10 @@ def _sphere(obj, V_work, F_work):
         raise BakeError("the sphere map does not match the mesh any more; run Parameterize again")
     S = S / np.linalg.norm(S, axis=1, keepdims=True)
     n = len(S)
-    if len(V_work) > n:  # temporary hole fans: each centre at the mean direction of its loop
+    if len(V_work) > n:  # temporary hole fans (b, a, centre): centre at the mean direction of its loop
         extra = np.zeros((len(V_work) - n, 3))
-        fans = F_work[np.any(F_work >= n, axis=1)]
-        centre = fans.max(axis=1)
-        for k in range(2):
-            np.add.at(extra, centre - n, S[np.where(fans[:, k] < n, fans[:, k], 0)])
+        fans = F_work[F_work[:, 2] >= n]
+        np.add.at(extra, fans[:, 2] - n, S[fans[:, 0]] + S[fans[:, 1]])
         S = np.vstack([S, extra / np.linalg.norm(extra, axis=1, keepdims=True)])
     return S
 

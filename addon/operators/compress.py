@@ -85,7 +85,6 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
         return self.execute(context)
 
     def execute(self, context):
-        from ..core.bake import readback_matrix
         from ..core.geometry_image import BakeError
         from ..core.layers import compress_surface
 
@@ -103,7 +102,7 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
         def work(obj, progress):
             V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
             S = _sphere(obj, V_work, F_work)
-            encoded, layers, images = compress_surface(
+            encoded, layers, vertices = compress_surface(
                 V_work, F_work, S, size, keep=keep, quant_bits=self.quant_bits, self_contained=self.self_contained,
                 target_bpv=self.target_bpv or None, target_psnr=self.target_psnr or None,
                 samples=100_000 if self.measure_surface else 0, n_original=len(V))
@@ -112,8 +111,7 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
                                   else f"{layer['bpv']:.1f} bpv" if self.target_bpv else f"{layer['psnr']:.1f} dB")
             if save_to:
                 write_atomically(save_to, encoded.data)
-            R = readback_matrix(S[:len(V)], size)
-            replace_lod_keys(obj, layers, [R @ image for image in images])
+            replace_lod_keys(obj, layers, vertices)
             obj.octawave.compression_json = json.dumps(
                 {"size": size, "stream_bytes": len(encoded.data), "filepath": save_to, "layers": layers,
                  "self_contained": self.self_contained})
