@@ -35,3 +35,19 @@ def close_holes(V, F):
     centres = sums / np.bincount(loop, minlength=loops)[:, None]
     fans = np.stack([B[:, 1], B[:, 0], n + loop], axis=1)
     return np.vstack([V, centres]), np.vstack([F, fans])
+
+
+def fill_matrix(n, F_closed):
+    """Sparse ``E`` (loops, n) with ``V_closed[n:] = E @ V`` for any layer ``V`` (n, 3).
+
+    The fan centres of :func:`close_holes` are loop centroids, a linear function of the
+    original vertices, so any layer of a sequence gets its centres from the same matrix.
+    """
+    import scipy.sparse as sp
+
+    F_closed = np.asarray(F_closed, dtype=np.int64)
+    fans = F_closed[F_closed[:, 2] >= n]
+    loops = int(fans[:, 2].max()) - n + 1 if len(fans) else 0
+    E = sp.csr_matrix((np.ones(len(fans)), (fans[:, 2] - n, fans[:, 1])), shape=(loops, n))
+    counts = np.asarray(E.sum(axis=1)).ravel()
+    return sp.diags(1.0 / np.maximum(counts, 1)) @ E

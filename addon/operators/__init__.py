@@ -1,8 +1,8 @@
 """Operators (``bpy.ops.octawave.*``); each is thin and calls ``core`` through the bridge."""
 
-from . import bake, compress, parameterize, validate
+from . import bake, compress, parameterize, sequence, validate
 
-_modules = (validate, parameterize, bake, compress)
+_modules = (validate, parameterize, bake, compress, sequence)
 
 
 def register():

@@ -144,14 +144,23 @@ class OCTAWAVE_OT_import_owv(bpy.types.Operator):
         from ..core.compress import decode
         from ..core.owv_stream import OwvError
         from ..core.remesh import remesh
+        from ..core.sequence_codec import is_sequence_stream
+        from .sequence import import_sequence
 
         path = bpy.path.abspath(self.filepath)
         if not os.path.isfile(path):
             self.report({"ERROR"}, f"no such file: {path}")
             return {"CANCELLED"}
+        name = os.path.splitext(os.path.basename(path))[0]
         try:
             with open(path, "rb") as handle:
-                decoded = decode(handle.read(), all_layers=True)
+                data = handle.read()
+            if is_sequence_stream(data):
+                obj, count = import_sequence(context, name, data)
+                self.report({"INFO"}, f"{name}: a sequence of {count} layers, {len(obj.data.vertices)} vertices")
+                _select_only(context, obj)
+                return {"FINISHED"}
+            decoded = decode(data, all_layers=True)
             size = decoded.header.size
             if decoded.uv is not None:
                 R = readback_matrix_uv(decoded.uv, size)
@@ -162,18 +171,21 @@ class OCTAWAVE_OT_import_owv(bpy.types.Operator):
         except (OwvError, ValueError) as error:
             self.report({"ERROR"}, f"{os.path.basename(path)}: {error}")
             return {"CANCELLED"}
-        name = os.path.splitext(os.path.basename(path))[0]
         obj = mesh_bridge.new_mesh_object(context, name, layers[-1], F)
         labels = [{"label": f"{k:g}%"} for k in decoded.header.keep][:len(layers)]
         if len(labels) < len(layers):
             labels = [{"label": f"layer {i}"} for i in range(len(layers))]
         replace_lod_keys(obj, labels, layers)
-        for other in context.view_layer.objects:
-            other.select_set(False)
-        obj.select_set(True)
-        context.view_layer.objects.active = obj
+        _select_only(context, obj)
         self.report({"INFO"}, f"{name}: {decoded.layers} layers, {len(layers[-1])} vertices")
         return {"FINISHED"}
+
+
+def _select_only(context, obj):
+    for other in context.view_layer.objects:
+        other.select_set(False)
+    obj.select_set(True)
+    context.view_layer.objects.active = obj
 
 
 class OCTAWAVE_FH_owv(bpy.types.FileHandler):

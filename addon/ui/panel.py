@@ -4,8 +4,6 @@ import bpy
 
 from .properties import stored_report, validation_report
 
-PIPELINE = ("Validate", "Parameterize", "Geometry Image", "Compress", "Deform", "Sequence")
-
 
 class OCTAWAVE_PT_main(bpy.types.Panel):
     bl_label = "OctaWave"
@@ -72,11 +70,24 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
             for layer in report["layers"]:
                 col.label(text=f"{layer['label']}: {layer['bytes']:,} B, {layer['bpv']:.1f} bpv, {layer['psnr']:.1f} dB")
 
-        for number, step in enumerate(PIPELINE[4:], start=5):
-            row = layout.box().row()
-            row.enabled = False
-            row.label(text=f"{number}. {step}", icon="DOT")
+        row = layout.box().row()
+        row.enabled = False
+        row.label(text="5. Deform", icon="DOT")
 
+        box = layout.box()
+        box.label(text="6. Sequence", icon="SEQUENCE")
+        box.prop(settings, "sequence_source")
+        box.prop(settings, "sequence_mode")
+        box.prop(settings, "sequence_psnr")
+        op = box.operator("octawave.compress_sequence", icon="RENDER_ANIMATION")
+        op.source = settings.sequence_source
+        op.mode = settings.sequence_mode
+        op.target_psnr = settings.sequence_psnr
+        op.close_holes = settings.close_holes
+        report = stored_report(obj, "sequence") if obj is not None and obj.type == "MESH" else None
+        if report is not None:
+            box.label(text=f"{report['layers_count']} layers: {report['bytes']:,} B, {report['bpvf']:.2f} bpvf")
+            box.label(text=f"psnr {report['psnr']:.1f} dB, KG error {report['kg_error']:.3f} %")
 
 def draw_validation(layout, report):
     """Show the figures of a validation report under its button."""
@@ -89,7 +100,6 @@ def draw_validation(layout, report):
         for part in report["reason"].split("; "):
             col.label(text=part)
 
-
 def draw_parameterization(layout, report):
     """Show the figures the sphere map is judged by."""
     col = layout.column(align=True)
@@ -98,7 +108,6 @@ def draw_parameterization(layout, report):
     col.label(text=f"{100 * report['within_4x']:.1f}% of triangles within 4× area")
     col.label(text=f"Area ratio 1–99%: {report['area_ratio_p1']:.2f}–{report['area_ratio_p99']:.2f}")
     col.label(text=f"Angle distortion {report['angle_distortion_mean_deg']:.1f}° mean")
-
 
 classes = (OCTAWAVE_PT_main,)
 

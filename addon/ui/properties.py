@@ -3,10 +3,11 @@
 import json
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, PointerProperty, StringProperty
 
 from ..operators.bake import IMAGE_SIZES
 from ..operators.common import PARAMETERIZE_METHODS
+from ..operators.sequence import MODES as SEQUENCE_MODES, SOURCES as SEQUENCE_SOURCES
 
 
 class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
@@ -25,6 +26,11 @@ class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
     compression_json: StringProperty(
         name="Compression Report",
         description="JSON report of the last compression of this mesh (bytes, bpv and errors per layer)",
+        default="",
+    )
+    sequence_json: StringProperty(
+        name="Sequence Report",
+        description="JSON report of the last sequence compression of this mesh (bytes, bpvf, psnr, KG error per layer)",
         default="",
     )
     geometry_image_json: StringProperty(
@@ -98,6 +104,17 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
         name="Self-Contained",
         description="Store connectivity and vertex positions so the stream decodes without this .blend",
         default=False,
+    )
+    sequence_source: EnumProperty(
+        name="Source", description="What the layers of the sequence are", items=SEQUENCE_SOURCES,
+        default="SHAPE_KEYS",
+    )
+    sequence_mode: EnumProperty(
+        name="Mode", description="How layers are predicted", items=SEQUENCE_MODES, default="inter",
+    )
+    sequence_psnr: FloatProperty(
+        name="PSNR (dB)", default=60.0, min=20.0, max=80.0,
+        description="Quality the decoded sequence must reach, pooled over every layer",
     )
 
 

@@ -1,0 +1,74 @@
+"""A deformation sequence compressed against one parameterization, measured layer by layer."""
+
+import numpy as np
+
+from . import sequence_codec
+from .bake import bake_matrix
+from .close_holes import fill_matrix
+from .metrics import bits_per_vertex_frame, sequence_errors
+from .octahedral import sphere_to_square
+
+
+def sequence_encoder(V_work, F_work, S, n_user, size=None):
+    """The shared parts of a sequence coder for a (possibly hole-closed) working surface.
+
+    Parameters
+    ----------
+    V_work, F_work : the closed surface of the rest layer; rows past ``n_user`` are hole fans
+    S : (len(V_work), 3) its sphere map
+    n_user : vertices of the user's mesh
+    size : geometry image side, or None to pick it from the vertex count
+
+    Returns
+    -------
+    sequence_codec.SequenceEncoder over the user's vertices and faces
+    """
+    size = size or sequence_codec.image_size_for(n_user)
+    B = bake_matrix(S, F_work, size)
+    if len(V_work) > n_user:  # fold the fan centres (loop centroids) into the user's columns
+        B = B[:, :n_user] + B[:, n_user:] @ fill_matrix(n_user, F_work)
+    F_user = F_work[(F_work < n_user).all(axis=1)]
+    return sequence_codec.SequenceEncoder(F_user, B.tocsr(), sphere_to_square(S[:n_user]), size)
+
+
+def check_frames(frames, n):
+    """``frames`` as (T, n, 3) float64, or ValueError naming what is wrong."""
+    frames = np.asarray(frames, dtype=np.float64)
+    if frames.ndim != 3 or frames.shape[1:] != (n, 3):
+        raise ValueError(f"every layer must have the mesh's {n} vertices, got an array of shape {frames.shape}")
+    if len(frames) < 1:
+        raise ValueError("the sequence has no layers")
+    if not np.isfinite(frames).all():
+        bad = int((~np.isfinite(frames)).any(axis=(1, 2)).argmax())
+        raise ValueError(f"layer {bad} has non-finite vertex coordinates")
+    return frames
+
+
+def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress=None, **options):
+    """Encode ``frames`` (T, n, 3) for a target ``psnr`` or ``bpvf``, or with a fixed vertex ``step``.
+
+    Returns
+    -------
+    encoded : sequence_codec.EncodedSequence
+    report : dict   totals (bytes, bpvf, psnr, kg_error) and one entry per layer
+    """
+    frames = check_frames(frames, encoder.R.shape[0])
+    options["progress"] = progress
+    if step is not None:
+        encoded = encoder.encode(frames, step, **options)
+    else:
+        encoded = sequence_codec.encode_for_target(encoder, frames, psnr=psnr, bpvf=bpvf, **options)
+    T, n = frames.shape[:2]
+    errors = sequence_errors(frames, encoded.decoded)
+    mesh_bytes = len(encoder.mesh_payload) + 12
+    layers = [{"layer": info.index, "intra": info.intra, "image_layer": bool(info.image_ratio), "bytes": info.bytes,
+               "bpv": 8.0 * info.bytes / n, "psnr": layer_psnr}
+              for info, layer_psnr in zip(encoded.layers, errors["psnr_per_layer"])]
+    report = {"layers_count": T, "vertices": n, "size": encoder.size, "mode": encoded.header.mode,
+              "key_interval": encoded.header.key_interval, "step": encoded.header.step,
+              "bytes": len(encoded.data), "mesh_bytes": mesh_bytes,
+              "bpvf": bits_per_vertex_frame(len(encoded.data), n, T),
+              "bpvf_without_mesh": bits_per_vertex_frame(len(encoded.data) - mesh_bytes, n, T),
+              "psnr": errors["psnr"], "kg_error": errors["kg_error"], "max_error": errors["max_error"],
+              "layers": layers}
+    return encoded, report

@@ -1,0 +1,386 @@
+"""Multi-layer coding of a deformation sequence with constant connectivity (DESIGN §Pipeline 6).
+
+Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder already has:
+
+1. **Prediction.** An intra layer is predicted by the header's box centre. An inter layer is
+   predicted, channel by channel, from the decoded layers of its group (the group's intra
+   layer and up to ``references`` most recent ones) plus an affine map of the previous one:
+   ``P_c = L_c + Σ_j α_j (D_j,c − L_c) + β·L + γ`` with ``L`` the previous decoded layer.
+   The encoder fits α, β, γ by least squares against the true layer and sends them as f32.
+   A layer that moves within the span of earlier poses is predicted almost exactly.
+2. **Geometry-image layer.** The residual is baked through the shared bake matrix ``B``,
+   wavelet transformed, dead-zone quantized with step ``ratio · step`` and read back through
+   ``R``. The encoder tries each ratio (and no image layer) and keeps the cheapest.
+3. **Per-vertex residual layer.** What the image misses is quantized with ``step`` at every
+   vertex, so the stream reaches any quality the quantizer allows despite the image's
+   resampling floor.
+
+The decoder needs only the stream: its ``MESH`` chunk carries connectivity and each vertex's
+unfolded position, from which ``R`` is rebuilt. The encoder builds ``R`` from the same
+quantized positions, so encoder and decoder predict from identical layers.
+"""
+
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import compress, owv_stream, varint, wavelet_codec
+from .bake import readback_matrix_uv
+from .metrics import bbox_diagonal
+from .octahedral import check_image_size
+from .owv_stream import OwvError, Reader
+
+MODES = ("intra", "inter")
+DEFAULT_REFERENCES = 8
+WAVELET_RATIOS = (2.0, 8.0)  # image-layer step / vertex step tried per layer
+MAX_LAYERS = 100_000
+MAX_REFERENCES = 64
+_INTRA, _IMAGE = 1, 2  # layer flags
+
+
+def image_size_for(vertices):
+    """The smallest ``2^k + 1`` side whose pixel count reaches 1.4 × the vertex count (≥ 33)."""
+    size = 33
+    while size * size < 1.4 * vertices and size < 4097:
+        size = 2 * size - 1
+    return size
+
+
+def step_for_psnr(diagonal, psnr):
+    """Vertex quantizer step whose rounding error alone gives ``psnr``: rms error = step / 2."""
+    return 2.0 * diagonal * 10 ** (-psnr / 20.0)
+
+
+@dataclass
+class SequenceHeader:
+    vertices: int
+    layers: int
+    size: int
+    wavelet: str
+    levels: int
+    step: float
+    centre: np.ndarray
+    mode: str
+    key_interval: int  # an intra layer every K layers (0: only the first)
+    references: int
+    frame_start: int = 1
+    fps: float = 24.0
+
+
+@dataclass
+class LayerInfo:
+    index: int
+    intra: bool
+    image_ratio: float  # 0 when the layer has no geometry-image part
+    bytes: int  # bytes of this layer's chunk
+    end: int  # stream prefix length through this layer
+
+
+@dataclass
+class EncodedSequence:
+    data: bytes
+    header: SequenceHeader
+    layers: list  # LayerInfo per layer
+    decoded: np.ndarray  # (T, n, 3) what the decoder will produce
+
+
+@dataclass
+class DecodedSequence:
+    header: SequenceHeader
+    frames: np.ndarray  # (T, n, 3)
+    faces: np.ndarray  # (m, 3)
+    uv: np.ndarray  # (n, 2) unfolded vertex positions
+
+
+def is_sequence_stream(data):
+    """Whether a (CRC-valid) stream holds a sequence rather than a single mesh."""
+    chunks = owv_stream.read_chunks(data)
+    return bool(chunks) and chunks[0][0] == "SEQH"
+
+
+# --- ints ↔ bytes --------------------------------------------------------------------------
+
+def _pack_ints(values):
+    """Signed ints (k,) → width byte, u32 length, raw LZMA2 of the narrowest little-endian array."""
+    values = np.asarray(values, dtype=np.int64)
+    peak = int(np.abs(values).max()) if values.size else 0
+    width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
+    if peak >= 2 ** 31:
+        raise ValueError("a quantized value does not fit 32 bits; the quantizer step is far too small")
+    packed = varint.pack(values.astype(f"<i{width}").tobytes())
+    return struct.pack("<BI", width, len(packed)) + packed
+
+
+def _unpack_ints(reader, count):
+    (width,) = reader.unpack("<B")
+    if width not in (1, 2, 4):
+        raise OwvError(f"{reader.what} chunk has an integer width of {width}")
+    try:
+        raw = varint.unpack(reader.blob(), width * count)
+    except ValueError as error:
+        raise OwvError(f"{reader.what} chunk: {error}") from None
+    if len(raw) != width * count:
+        raise OwvError(f"{reader.what} chunk holds {len(raw) // width} values, expected {count}")
+    return np.frombuffer(raw, dtype=f"<i{width}").astype(np.int64)
+
+
+# --- prediction ----------------------------------------------------------------------------
+
+def _reference_indices(k, header):
+    """Decoded layers layer ``k`` may be predicted from (its group only, for random access)."""
+    group = k - k % header.key_interval if header.key_interval else 0
+    recent = range(max(group + 1, k - header.references), k)
+    return [group] + [j for j in recent if j != group]
+
+
+def _design(references, channel):
+    """Columns of the channel's predictor: differences to the last reference, its xyz, 1."""
+    last = references[-1]
+    columns = [r[:, channel] - last[:, channel] for r in references[:-1]]
+    columns += [last[:, 0], last[:, 1], last[:, 2], np.ones(len(last))]
+    return last[:, channel], np.column_stack(columns)
+
+
+def _fit_predictor(references, target):
+    """f32 coefficients (3, p) and the prediction (n, 3) they give."""
+    prediction = np.empty_like(target)
+    coefficients = []
+    for channel in range(3):
+        base, M = _design(references, channel)
+        scale = np.linalg.norm(M, axis=0)
+        scale[scale == 0] = 1.0
+        x = np.linalg.lstsq(M / scale, target[:, channel] - base, rcond=1e-9)[0] / scale
+        x = x.astype(np.float32)
+        prediction[:, channel] = base + M @ x.astype(np.float64)
+        coefficients.append(x)
+    return np.array(coefficients), prediction
+
+
+def _apply_predictor(references, coefficients):
+    return np.column_stack([base + M @ coefficients[c].astype(np.float64)
+                            for c, (base, M) in enumerate(_design(references, c) for c in range(3))])
+
+
+# --- encoder -------------------------------------------------------------------------------
+
+class SequenceEncoder:
+    """The parameterization-dependent parts, built once and shared by every layer.
+
+    Parameters
+    ----------
+    F : (m, 3) int            connectivity of every layer
+    B : (size², n) sparse     bake matrix restricted to the user's vertices
+    uv : (n, 2) float         each vertex's unfolded square position
+    size : int                geometry image side
+    """
+
+    def __init__(self, F, B, uv, size, wavelet=wavelet_codec.WAVELET, levels=None):
+        check_image_size(size)
+        self.F = np.asarray(F, dtype=np.int64)
+        self.B = B.tocsr()
+        self.lay = wavelet_codec.layout(size, wavelet, levels)
+        self.mesh_payload = compress._mesh_payload(self.F, uv)
+        _, quantized_uv = compress._read_mesh(self.mesh_payload, _Vertices(len(uv)))
+        self.R = readback_matrix_uv(quantized_uv, size)
+        self.size = size
+
+    def encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
+               image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None):
+        """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence."""
+        frames = np.asarray(frames, dtype=np.float64)
+        if mode not in MODES:
+            raise ValueError(f"unknown sequence mode '{mode}' (choose from {', '.join(MODES)})")
+        if not (np.isfinite(step) and step > 0):
+            raise ValueError(f"the quantizer step must be positive, not {step}")
+        if not 1 <= references <= MAX_REFERENCES:
+            raise ValueError(f"references must be between 1 and {MAX_REFERENCES}")
+        lo, hi = frames[0].min(axis=0), frames[0].max(axis=0)
+        header = SequenceHeader(frames.shape[1], len(frames), self.size, self.lay.wavelet, self.lay.levels,
+                                float(step), 0.5 * (lo + hi), mode, int(key_interval) if mode == "inter" else 1,
+                                int(references), int(frame_start), float(fps))
+        data = bytearray(owv_stream.header_bytes() + owv_stream.chunk("SEQH", _header_payload(header)))
+        data += owv_stream.chunk("MESH", self.mesh_payload)
+        decoded = np.empty_like(frames)
+        infos = []
+        for k, target in enumerate(frames):
+            intra = _is_intra(k, header)
+            if intra:
+                coefficients, prediction = np.zeros((3, 0), np.float32), np.broadcast_to(header.centre, target.shape)
+            else:
+                refs = [decoded[j] for j in _reference_indices(k, header)]
+                coefficients, prediction = _fit_predictor(refs, target)
+            payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
+                                                             image_ratios)
+            data += owv_stream.chunk("FRAM", payload)
+            infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data)))
+            if progress:
+                progress(k + 1, len(frames))
+        return EncodedSequence(bytes(data), header, infos, decoded)
+
+    def _code_residual(self, k, intra, coefficients, prediction, target, step, image_ratios):
+        """The cheapest of: vertex residual only, or an image layer at each ratio plus the rest."""
+        residual = target - prediction
+        head = struct.pack("<IBB", k, 0, coefficients.shape[1]) + coefficients.astype("<f4").tobytes()
+        best = None
+        analysed = wavelet_codec.analyze(self.B @ residual, self.lay, np.zeros(3)) if image_ratios else None
+        for ratio in (0.0, *image_ratios):
+            if ratio:
+                image_step = ratio * step
+                q = np.rint(analysed / image_step).astype(np.int64)
+                if not q.any():
+                    continue
+                image_part = struct.pack("<f", image_step) + _pack_ints(q)
+                image_step = struct.unpack("<f", image_part[:4])[0]
+                approximation = self.R @ wavelet_codec.synthesize(q * image_step, self.lay, np.zeros(3))
+            else:
+                approximation, image_part = 0.0, b""
+            qv = np.rint((residual - approximation) / step).astype(np.int64)
+            flags = (_INTRA if intra else 0) | (_IMAGE if ratio else 0)
+            payload = bytearray(head)
+            payload[4] = flags
+            payload += image_part + _pack_ints(qv.ravel())
+            if best is None or len(payload) < len(best[0]):
+                best = (bytes(payload), prediction + approximation + qv * step, ratio)
+        return best
+
+
+class _Vertices:
+    """The one header field ``compress._read_mesh`` checks."""
+
+    def __init__(self, n):
+        self.vertices = n
+
+
+def _is_intra(k, header):
+    return k == 0 or header.mode == "intra" or (header.key_interval and k % header.key_interval == 0)
+
+
+def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, **options):
+    """Search the vertex step for a target ``psnr`` (the coarsest step reaching it) or ``bpvf``
+    (the finest step within it), by bisection on a log scale. Returns the EncodedSequence."""
+    from .metrics import sequence_errors
+
+    frames = np.asarray(frames, dtype=np.float64)
+    T, n = frames.shape[:2]
+
+    def attempt(step):
+        encoded = encoder.encode(frames, step, **options)
+        if psnr is not None:
+            return encoded, sequence_errors(frames, encoded.decoded)["psnr"] >= psnr
+        return encoded, 8.0 * len(encoded.data) / (T * n) <= bpvf
+
+    toward_good = 0.25 if psnr is not None else 4.0  # finer steps raise psnr; coarser ones cut the rate
+    good = step_for_psnr(bbox_diagonal(frames[0]), psnr if psnr is not None else 60.0)
+    for _ in range(8):
+        best, ok = attempt(good)
+        if ok:
+            break
+        good *= toward_good
+    else:
+        what = f"{psnr} dB" if psnr is not None else f"{bpvf} bpvf"
+        raise ValueError(f"{what} is out of reach for this sequence")
+    bad = good / toward_good
+    for _ in range(8):
+        encoded, ok = attempt(bad)
+        if not ok:
+            break
+        best, good, bad = encoded, bad, bad / toward_good
+    for _ in range(iterations):
+        middle = float(np.sqrt(good * bad))
+        encoded, ok = attempt(middle)
+        if ok:
+            best, good = encoded, middle
+        else:
+            bad = middle
+    return best
+
+
+# --- stream --------------------------------------------------------------------------------
+
+def _header_payload(h):
+    name = h.wavelet.encode("ascii")
+    return (struct.pack("<IIHBB", h.vertices, h.layers, h.size, h.levels, len(name)) + name
+            + struct.pack("<d3d", h.step, *h.centre)
+            + struct.pack("<BIBif", MODES.index(h.mode), h.key_interval, h.references, h.frame_start, h.fps))
+
+
+def _read_header(payload):
+    r = Reader(payload, "sequence header")
+    vertices, layers, size, levels, name_length = r.unpack("<IIHBB")
+    try:
+        wavelet = r.take(name_length).decode("ascii")
+    except UnicodeDecodeError:
+        raise OwvError("sequence header names an unreadable wavelet") from None
+    step, *centre = r.unpack("<d3d")
+    mode, key_interval, references, frame_start, fps = r.unpack("<BIBif")
+    try:
+        check_image_size(size)
+        lay = wavelet_codec.layout(size, wavelet, levels)
+    except ValueError as error:
+        raise OwvError(f"sequence header: {error}") from None
+    if not (np.isfinite(step) and step > 0) or not np.isfinite(centre).all() or not (np.isfinite(fps) and fps > 0):
+        raise OwvError("sequence header has a non-finite or non-positive step, centre or frame rate")
+    if vertices > compress.MAX_VERTICES or not 1 <= layers <= MAX_LAYERS:
+        raise OwvError(f"sequence header claims {vertices} vertices and {layers} layers "
+                       f"(limits {compress.MAX_VERTICES}, {MAX_LAYERS})")
+    if mode >= len(MODES) or not 1 <= references <= MAX_REFERENCES:
+        raise OwvError(f"sequence header has mode {mode} and {references} references")
+    header = SequenceHeader(vertices, layers, size, wavelet, levels, step, np.array(centre), MODES[mode],
+                            key_interval, references, frame_start, fps)
+    return header, lay
+
+
+def decode_sequence(data, progress=None):
+    """Decode a sequence stream (or a prefix that ends at a layer) into every layer present.
+
+    Raises :class:`OwvError` for anything malformed, truncated or out of bounds.
+    """
+    chunks = owv_stream.read_chunks(data)
+    if not chunks or chunks[0][0] != "SEQH":
+        raise OwvError("stream has no sequence header chunk")
+    header, lay = _read_header(chunks[0][1])
+    if len(chunks) < 2 or chunks[1][0] != "MESH":
+        raise OwvError("sequence stream has no mesh chunk after its header")
+    faces, uv = compress._read_mesh(chunks[1][1], header)
+    frame_chunks = chunks[2:]
+    if len(frame_chunks) > header.layers or any(kind != "FRAM" for kind, _, _ in frame_chunks):
+        raise OwvError(f"sequence stream has chunks other than its {header.layers} layer chunks")
+    if not frame_chunks:
+        raise OwvError("sequence stream holds no layer")
+    R = readback_matrix_uv(uv, header.size)
+    n = header.vertices
+    frames = np.empty((len(frame_chunks), n, 3))
+    for k, (_, payload, _) in enumerate(frame_chunks):
+        frames[k] = _decode_layer(payload, k, header, lay, R, frames)
+        if progress:
+            progress(k + 1, len(frame_chunks))
+    return DecodedSequence(header, frames, faces, uv)
+
+
+def _decode_layer(payload, k, header, lay, R, frames):
+    r = Reader(payload, f"layer {k}")
+    index, flags, p = r.unpack("<IBB")
+    if index != k:
+        raise OwvError(f"layer chunk {k} says it is layer {index} (chunks out of order)")
+    intra = bool(flags & _INTRA)
+    if intra != bool(_is_intra(k, header)) or flags & ~(_INTRA | _IMAGE):
+        raise OwvError(f"layer {k} has flags {flags}, which this stream's mode does not allow")
+    refs = [] if intra else _reference_indices(k, header)
+    if p != (0 if intra else len(refs) + 3):
+        raise OwvError(f"layer {k} has {p} predictor coefficients per channel")
+    coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
+    if not np.isfinite(coefficients).all():
+        raise OwvError(f"layer {k} has non-finite predictor coefficients")
+    V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
+         else _apply_predictor([frames[j] for j in refs], coefficients))
+    if flags & _IMAGE:
+        (image_step,) = r.unpack("<f")
+        if not (np.isfinite(image_step) and image_step > 0):
+            raise OwvError(f"layer {k} has an invalid image quantizer step")
+        q = _unpack_ints(r, lay.count)
+        V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
+    V += _unpack_ints(r, 3 * header.vertices).reshape(-1, 3) * header.step
+    if r.offset != len(payload):
+        raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")
+    return V

@@ -1,0 +1,232 @@
+"""``octawave.compress_sequence``: a shape-key rig or an animation into one .owv stream and back
+as keyframed ``OW Frame k`` shape keys that play in the timeline and export as morph targets."""
+
+import json
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+
+from . import common
+from .bake import IMAGE_SIZES, _sphere
+from .compress import write_atomically
+
+FRAME_PREFIX = "OW Frame "
+SOURCES = (
+    ("SHAPE_KEYS", "Shape Keys", "The basis and every shape key of the object, in their order (OW keys excluded)"),
+    ("ANIMATION", "Animation", "The evaluated mesh (armature, modifiers, caches) at every frame of the range"),
+)
+TARGETS = (
+    ("PSNR", "Quality (PSNR)", "The coarsest quantizer whose decoded sequence reaches this psnr"),
+    ("BPVF", "Rate (bpvf)", "The finest quantizer whose stream fits this many bits per vertex per frame"),
+)
+MODES = (
+    ("inter", "Inter", "Each layer is coded as the residual against layers already decoded (smallest)"),
+    ("intra", "Intra", "Each layer is coded on its own (every layer decodes independently)"),
+)
+
+
+class SequenceRefused(ValueError):
+    """The source cannot be read as a constant-connectivity sequence; the message says why."""
+
+
+def shape_key_layers(obj):
+    """The basis and the object's own shape keys (not OctaWave's), as (T, n, 3)."""
+    import numpy as np
+
+    from ..blender import mesh_bridge
+
+    keys = obj.data.shape_keys
+    if keys is None or len(keys.key_blocks) < 2:
+        raise SequenceRefused("the object has no shape keys besides its basis to compress")
+    blocks = [keys.reference_key] + [b for b in keys.key_blocks
+                                     if b != keys.reference_key and not b.name.startswith("OW ")]
+    if len(blocks) < 2:
+        raise SequenceRefused("the object's only shape keys are OctaWave's own results")
+    return np.stack([mesh_bridge.shape_key_positions(b) for b in blocks])
+
+
+def animation_layers(context, obj, first, last, n, F_rest):
+    """The evaluated mesh at each frame ``first..last`` (T, n, 3); the scene frame is restored."""
+    import numpy as np
+
+    from ..blender import mesh_bridge
+
+    scene = context.scene
+    current = scene.frame_current
+    frames = []
+    try:
+        for frame in range(first, last + 1):
+            scene.frame_set(frame)
+            V, F = mesh_bridge.mesh_arrays(obj, context.evaluated_depsgraph_get())
+            if len(V) != n or F.shape != F_rest.shape or not np.array_equal(F, F_rest):
+                raise SequenceRefused(f"frame {frame} has {len(V)} vertices and {len(F)} triangles where the rest "
+                                      f"mesh has {n} and {len(F_rest)}: the connectivity changes, so it is not a "
+                                      "deformation sequence")
+            frames.append(V)
+    finally:
+        scene.frame_set(current)
+    return np.stack(frames)
+
+
+def write_frame_keys(obj, layers, frame_start):
+    """Replace ``obj``'s ``OW Frame`` keys with one per layer, keyed so frame ``frame_start + k``
+    shows layer ``k`` (constant interpolation), and extend the scene's range to cover them."""
+    from ..blender import mesh_bridge
+
+    keys = obj.data.shape_keys
+    if keys is not None:
+        for block in [b for b in keys.key_blocks if b.name.startswith(FRAME_PREFIX)]:
+            obj.shape_key_remove(block)
+        if keys.animation_data is not None:
+            keys.animation_data_clear()
+    blocks = [mesh_bridge.write_shape_key(obj, f"{FRAME_PREFIX}{k}", V) for k, V in enumerate(layers)]
+    last = frame_start + len(blocks) - 1
+    for k, block in enumerate(blocks):
+        frame = frame_start + k
+        for at, value in ((frame - 1, 0.0), (frame, 1.0), (frame + 1, 0.0)):
+            if frame_start <= at <= last or value:
+                block.value = value
+                block.keyframe_insert("value", frame=at)
+        block.value = 0.0
+    action = obj.data.shape_keys.animation_data.action
+    for fcurve in _fcurves(action):
+        for point in fcurve.keyframe_points:
+            point.interpolation = "CONSTANT"
+    obj.data.update()
+    return blocks
+
+
+def _fcurves(action):
+    """An action's F-curves (Blender 4.4+ keeps them in layered channelbags)."""
+    if hasattr(action, "fcurves") and len(getattr(action, "fcurves", ())):
+        return list(action.fcurves)
+    curves = []
+    for layer in getattr(action, "layers", ()):
+        for strip in layer.strips:
+            for bag in getattr(strip, "channelbags", ()):
+                curves.extend(bag.fcurves)
+    return curves
+
+
+def result_object(context, obj, to_copy):
+    """``obj`` itself, or a plain copy of its mesh (no modifiers, animation or shape keys)."""
+    if not to_copy:
+        return obj
+    copy = obj.copy()
+    copy.data = obj.data.copy()
+    copy.name = f"{obj.name} OW Sequence"
+    copy.modifiers.clear()
+    copy.animation_data_clear()
+    copy.parent = None
+    copy.matrix_world = obj.matrix_world.copy()
+    if copy.data.shape_keys is not None:
+        copy.shape_key_clear()
+    (obj.users_collection[0] if obj.users_collection else context.scene.collection).objects.link(copy)
+    return copy
+
+
+class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Operator):
+    """Compress the active mesh's shape keys or animation into one .owv stream against its sphere map, and decode it back as keyframed OW Frame shape keys"""
+
+    bl_idname = "octawave.compress_sequence"
+    bl_label = "Compress Sequence"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(name="File", description="Where to save the .owv stream (empty: shape keys only)",
+                             default="", subtype="FILE_PATH", options={"SKIP_SAVE"})
+    filter_glob: StringProperty(default="*.owv", options={"HIDDEN"})
+    source: EnumProperty(name="Source", items=SOURCES, default="SHAPE_KEYS",
+                         description="What the layers of the sequence are")
+    frame_first: IntProperty(name="First Frame", default=-1,
+                             description="First frame of an animation source (-1: the scene's start frame)")
+    frame_last: IntProperty(name="Last Frame", default=-1,
+                            description="Last frame of an animation source (-1: the scene's end frame)")
+    mode: EnumProperty(name="Mode", items=MODES, default="inter", description="How layers are predicted")
+    key_interval: IntProperty(name="Intra Every", default=0, min=0, max=10000,
+                              description="In inter mode, code every K-th layer on its own for random access (0: only the first)")
+    target: EnumProperty(name="Target", items=TARGETS, default="PSNR", description="What the rate control aims for")
+    target_psnr: FloatProperty(name="PSNR (dB)", default=60.0, min=20.0, max=80.0,
+                               description="Quality the decoded sequence must reach, pooled over every layer")
+    target_bpvf: FloatProperty(name="Rate (bpvf)", default=4.0, min=0.05, max=256.0,
+                               description="Bits per vertex per frame the stream may spend, every byte counted")
+    size: EnumProperty(name="Image Size", items=(("AUTO", "Auto", "Picked from the vertex count"),) + tuple(IMAGE_SIZES),
+                       default="AUTO", description="Side of the shared geometry image")
+    to_copy: BoolProperty(name="Write to Copy", default=True,
+                          description="Put the OW Frame keys on a plain copy of the mesh instead of the object itself")
+
+    @classmethod
+    def poll(cls, context):
+        return common.poll_parameterized(cls, context)
+
+    def execute(self, context):
+        if self.filepath and not self.filepath.lower().endswith(".owv"):
+            self.report({"ERROR"}, f"the stream must be saved as .owv, not {self.filepath}")
+            return {"CANCELLED"}
+        obj = context.active_object
+        if self.source == "ANIMATION" and not self.to_copy:
+            self.report({"ERROR"}, f"{obj.name}: an animated object deforms on its own; write the keys to a copy")
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, 1000)
+        try:
+            message = self._compress(context, obj, lambda f: wm.progress_update(int(1000 * min(f, 1.0))))
+        except (SequenceRefused, ValueError, OSError) as error:
+            self.report({"ERROR"}, f"{obj.name}: {error}")
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        self.report({"INFO"}, f"{obj.name}: {message}")
+        return {"FINISHED"}
+
+    def _compress(self, context, obj, progress):
+        from ..core.sequence import compress_sequence, sequence_encoder
+        from ..core.sequence_codec import decode_sequence
+
+        V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+        scene = context.scene
+        if self.source == "SHAPE_KEYS":
+            frames, frame_start = shape_key_layers(obj), scene.frame_start
+        else:
+            first = scene.frame_start if self.frame_first < 0 else self.frame_first
+            last = scene.frame_end if self.frame_last < 0 else self.frame_last
+            if last < first:
+                raise SequenceRefused(f"the frame range {first}..{last} is empty")
+            frames, frame_start = animation_layers(context, obj, first, last, len(V), F), first
+        encoder = sequence_encoder(V_work, F_work, _sphere(obj, V_work, F_work), len(V),
+                                   None if self.size == "AUTO" else int(self.size))
+        encoded, report = compress_sequence(
+            encoder, frames, psnr=self.target_psnr if self.target == "PSNR" else None,
+            bpvf=self.target_bpvf if self.target == "BPVF" else None, mode=self.mode,
+            key_interval=self.key_interval, frame_start=frame_start, fps=scene.render.fps / scene.render.fps_base,
+            progress=lambda done, total: progress(0.9 * done / total))
+        path = bpy.path.abspath(self.filepath) if self.filepath else ""
+        if path:
+            write_atomically(path, encoded.data)
+        decoded = decode_sequence(encoded.data).frames  # what a reader of the file gets
+        progress(0.95)
+        target = result_object(context, obj, self.to_copy)
+        write_frame_keys(target, decoded, frame_start)
+        report.update(source=self.source, filepath=path, object=target.name)
+        text = json.dumps(report)
+        obj.octawave.sequence_json = text
+        target.octawave.sequence_json = text
+        return (f"{report['layers_count']} layers, {report['bytes']} bytes ({report['bpvf']:.2f} bpvf), "
+                f"psnr {report['psnr']:.1f} dB, KG {report['kg_error']:.3f} %")
+
+
+def import_sequence(context, name, data):
+    """Create an object from a sequence stream, with its keyed ``OW Frame`` shape keys."""
+    from ..blender import mesh_bridge
+    from ..core.sequence_codec import decode_sequence
+
+    decoded = decode_sequence(data)
+    obj = mesh_bridge.new_mesh_object(context, name, decoded.frames[0], decoded.faces)
+    write_frame_keys(obj, decoded.frames, decoded.header.frame_start)
+    scene = context.scene
+    scene.frame_start = decoded.header.frame_start
+    scene.frame_end = decoded.header.frame_start + len(decoded.frames) - 1
+    return obj, len(decoded.frames)
+
+
+classes = (OCTAWAVE_OT_compress_sequence,)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -1,0 +1,164 @@
+"""The sequence codec on a small sphere whose sphere map is itself: hand-checkable properties."""
+
+import numpy as np
+import pytest
+
+from addon.core import sequence_codec as sc
+from addon.core.close_holes import close_holes, fill_matrix
+from addon.core.metrics import sequence_errors
+from addon.core.owv_stream import OwvError
+from addon.core.sequence import check_frames, compress_sequence, sequence_encoder
+from tests.shapes import icosphere
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    V, F = icosphere(3)
+    return V, F, V / np.linalg.norm(V, axis=1, keepdims=True)
+
+
+def wobble(V, layers=8):
+    """A smooth deformation: each layer squashes and twists the sphere a little more."""
+    frames = []
+    for k in range(layers):
+        t = k / max(layers - 1, 1)
+        angle = 0.6 * t * V[:, 2]
+        x = np.cos(angle) * V[:, 0] - np.sin(angle) * V[:, 1]
+        y = np.sin(angle) * V[:, 0] + np.cos(angle) * V[:, 1]
+        frames.append(np.column_stack([x * (1 + 0.2 * t), y, V[:, 2] * (1 - 0.15 * t) + 0.3 * t]))
+    return np.stack(frames)
+
+
+@pytest.fixture(scope="module")
+def encoder(sphere):
+    V, F, S = sphere
+    return sequence_encoder(V, F, S, len(V), size=33)
+
+
+def test_image_size_grows_with_the_vertex_count():
+    assert sc.image_size_for(100) == 33
+    assert sc.image_size_for(2904) == 65  # DESIGN: a 2,904-vertex mesh is about 65²
+    assert sc.image_size_for(5261) == 129
+
+
+def test_decoder_reproduces_the_encoders_layers_exactly(sphere, encoder):
+    frames = wobble(sphere[0])
+    encoded = encoder.encode(frames, 1e-3)
+    decoded = sc.decode_sequence(encoded.data)
+    np.testing.assert_array_equal(decoded.frames, encoded.decoded)
+    np.testing.assert_array_equal(decoded.faces, sphere[1])
+    assert decoded.header.layers == len(frames) and encoded.layers[-1].end == len(encoded.data)
+
+
+@pytest.mark.parametrize("mode", sc.MODES)
+@pytest.mark.parametrize("step", [1e-2, 1e-4])
+def test_every_coordinate_is_within_half_a_step(sphere, encoder, mode, step):
+    """The per-vertex residual layer rounds what is left, whatever the prediction and image did."""
+    frames = wobble(sphere[0])
+    decoded = sc.decode_sequence(encoder.encode(frames, step, mode=mode).data).frames
+    assert np.abs(decoded - frames).max() <= step / 2 * (1 + 1e-6)
+
+
+def test_inter_costs_less_than_intra_on_a_smooth_motion(sphere, encoder):
+    frames = wobble(sphere[0], layers=12)
+    inter = encoder.encode(frames, 1e-3, mode="inter")
+    intra = encoder.encode(frames, 1e-3, mode="intra")
+    assert len(inter.data) < 0.6 * len(intra.data)
+    assert all(layer.intra for layer in intra.layers)
+    assert [layer.intra for layer in inter.layers] == [True] + [False] * 11
+
+
+def test_a_layer_repeating_an_earlier_one_costs_almost_nothing(sphere, encoder):
+    frames = wobble(sphere[0], layers=4)
+    frames = np.concatenate([frames, frames[1:2]])  # layer 4 = layer 1: inside the span of the references
+    encoded = encoder.encode(frames, 1e-4)
+    assert encoded.layers[4].bytes < 0.25 * encoded.layers[3].bytes
+
+
+def test_key_interval_makes_groups_that_decode_on_their_own(sphere, encoder):
+    frames = wobble(sphere[0], layers=9)
+    encoded = encoder.encode(frames, 1e-3, key_interval=4)
+    assert [layer.intra for layer in encoded.layers] == [k % 4 == 0 for k in range(9)]
+    for k in (4, 8):
+        assert sc._reference_indices(k + 1, encoded.header)[0] == k
+    prefix = encoded.data[:encoded.layers[5].end]  # a prefix ending at a layer decodes to that many layers
+    partial = sc.decode_sequence(prefix).frames
+    np.testing.assert_array_equal(partial, encoded.decoded[:6])
+
+
+def test_rate_control_reaches_the_psnr_and_keeps_within_the_rate(sphere, encoder):
+    frames = wobble(sphere[0])
+    encoded, report = compress_sequence(encoder, frames, psnr=65.0)
+    assert 65.0 <= report["psnr"] < 67.0
+    coarser = encoder.encode(frames, encoded.header.step * 1.3)
+    assert sequence_errors(frames, coarser.decoded)["psnr"] < 65.0 or len(coarser.data) >= len(encoded.data)
+    encoded, report = compress_sequence(encoder, frames, bpvf=12.0)
+    assert report["bpvf"] <= 12.0
+    assert 8 * len(encoder.encode(frames, encoded.header.step / 1.3).data) / (8 * len(sphere[0])) > 12.0 * 0.98
+    with pytest.raises(ValueError, match="out of reach"):
+        compress_sequence(encoder, frames, bpvf=0.01)
+
+
+def test_report_counts_every_byte(sphere, encoder):
+    frames = wobble(sphere[0])
+    encoded, report = compress_sequence(encoder, frames, step=1e-3)
+    assert report["bytes"] == len(encoded.data)
+    assert report["bpvf"] == pytest.approx(8 * len(encoded.data) / (len(frames) * len(sphere[0])))
+    assert report["mesh_bytes"] + sum(layer["bytes"] for layer in report["layers"]) + 6 + 12 + len(
+        sc._header_payload(encoded.header)) == len(encoded.data)
+
+
+def test_kg_error_by_hand():
+    A = np.zeros((2, 2, 3))
+    A[0, 1, 0] = A[1, 1, 0] = 2.0  # each layer: points at x=0 and x=2, centroid x=1
+    D = A.copy()
+    D[1, 0, 0] = 0.5
+    # ‖A − A'‖ = 0.5, ‖A − Ā‖ = sqrt(4 · 1) = 2
+    assert sequence_errors(A, D)["kg_error"] == pytest.approx(25.0)
+
+
+def test_bad_layers_are_refused(sphere):
+    V = sphere[0]
+    with pytest.raises(ValueError, match="vertices"):
+        check_frames(np.zeros((3, len(V) + 1, 3)), len(V))
+    frames = wobble(V, 3)
+    frames[2, 5, 1] = np.nan
+    with pytest.raises(ValueError, match="layer 2 has non-finite"):
+        check_frames(frames, len(V))
+
+
+def test_hole_fans_follow_every_layer():
+    V, F = icosphere(2)
+    open_F = F[3:]
+    V_closed, F_closed = close_holes(V, open_F)
+    E = fill_matrix(len(V), F_closed)
+    moved = V * 1.7 + 0.2
+    np.testing.assert_allclose(E @ moved, close_holes(moved, open_F)[0][len(V):])
+    np.testing.assert_allclose(E @ V, V_closed[len(V):])
+
+
+def test_hostile_streams_raise_owv_errors_only(sphere, encoder):
+    data = encoder.encode(wobble(sphere[0], 3), 1e-3).data
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        mutated = bytearray(data)
+        if trial % 3 == 0:
+            mutated = mutated[:rng.integers(0, len(data))]
+        else:
+            for _ in range(rng.integers(1, 4)):
+                mutated[rng.integers(0, len(data))] = rng.integers(0, 256)
+        try:
+            sc.decode_sequence(bytes(mutated))
+        except OwvError:
+            pass
+
+
+def test_a_forged_header_is_refused_before_allocating(sphere, encoder):
+    from addon.core import owv_stream
+
+    encoded = encoder.encode(wobble(sphere[0], 2), 1e-3)
+    header = encoded.header
+    header.vertices = 2 ** 31
+    forged = owv_stream.header_bytes() + owv_stream.chunk("SEQH", sc._header_payload(header))
+    with pytest.raises(OwvError, match="vertices"):
+        sc.decode_sequence(forged)
