@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import owv_stream, varint, wavelet_codec
+from . import mesh_chunk, owv_stream, wavelet_codec
 from .bake import readback_matrix_uv
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
@@ -19,7 +19,6 @@ from .owv_stream import OwvError, Reader
 DEFAULT_KEEP = (2.0, 5.0, 10.0, 20.0)
 DEFAULT_QUANT_BITS = 12
 MAX_VERTICES = 50_000_000
-MAX_FACES = 100_000_000
 MAX_LAYERS = 64
 
 
@@ -91,33 +90,6 @@ def _read_header(payload):
     return header, lay
 
 
-def _mesh_payload(F, UV):
-    F = np.asarray(F, dtype=np.int64)
-    deltas = np.diff(np.concatenate([[0], F.ravel()]))
-    faces = varint.pack(varint.encode(varint.zigzag(deltas)))
-    quantized = np.rint((np.clip(UV, -1, 1) + 1) * 0.5 * 65535).astype("<u2")
-    uv = varint.pack(quantized.tobytes())
-    return (struct.pack("<II", len(UV), len(F)) + struct.pack("<I", len(faces)) + faces
-            + struct.pack("<I", len(uv)) + uv)
-
-
-def _read_mesh(payload, header):
-    r = Reader(payload, "mesh")
-    n, m = r.unpack("<II")
-    if n != header.vertices or m > MAX_FACES:
-        raise OwvError(f"mesh chunk claims {n} vertices and {m} faces (header says {header.vertices} vertices)")
-    try:
-        deltas = varint.unzigzag(varint.decode(varint.unpack(r.blob(), 10 * 3 * m), 3 * m))
-        uv_bytes = varint.unpack(r.blob(), 4 * n)
-    except ValueError as error:
-        raise OwvError(f"mesh chunk: {error}") from None
-    F = np.cumsum(deltas).reshape(-1, 3)
-    if len(uv_bytes) != 4 * n or (m and (F.min() < 0 or F.max() >= n)):
-        raise OwvError("mesh chunk has face indices or vertex positions out of range")
-    UV = np.frombuffer(uv_bytes, dtype="<u2").reshape(n, 2) / 65535.0 * 2 - 1
-    return F, UV
-
-
 def quantizer(V, quant_bits):
     """Centre subtracted before the transform and quantizer step: box centre, diagonal / 2^bits."""
     lo, hi = V.min(axis=0), V.max(axis=0)
@@ -157,7 +129,7 @@ def encode(V, positions, size, keep=DEFAULT_KEEP, quant_bits=DEFAULT_QUANT_BITS,
     header = StreamHeader(size, lay.wavelet, lay.levels, step, centre, lo, hi, len(V), keep)
     data = owv_stream.header_bytes() + owv_stream.chunk("HEAD", _header_payload(header))
     if mesh is not None:
-        data += owv_stream.chunk("MESH", _mesh_payload(*mesh))
+        data += owv_stream.chunk("MESH", mesh_chunk.encode_mesh(*mesh))
     ends, kept, start = [], [], 0
     for index, count in enumerate(counts):
         chosen = order[start:count]
@@ -183,7 +155,7 @@ def decode(data, layer=None, all_layers=False):
     snapshots, layers = [], 0
     for kind, payload, _ in chunks[1:]:
         if kind == "MESH":
-            faces, uv = _read_mesh(payload, header)
+            faces, uv = mesh_chunk.decode_mesh(payload, header.vertices)
         elif kind == "LAYR":
             if layer is not None and layers > layer:
                 break

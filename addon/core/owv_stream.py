@@ -9,7 +9,7 @@ import struct
 import zlib
 
 MAGIC = b"OWV\x00"
-VERSION = 1
+VERSION = 2  # 2: compact MESH chunk, sequence streams
 MAX_CHUNK = 1 << 30
 
 

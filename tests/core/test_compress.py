@@ -3,6 +3,7 @@ import pytest
 
 from addon.core import compress, owv_stream, varint, wavelet_codec
 from addon.core.geometry_image import bake_geometry_image
+from addon.core.mesh_chunk import canonical_faces
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError
 from tests import shapes
@@ -54,7 +55,7 @@ def test_self_contained_stream_rebuilds_the_original_mesh(ellipsoid):
     V, F, S, image = ellipsoid
     encoded = compress.encode(V, image, 65, mesh=(F, sphere_to_square(S)))
     V_out, F_out = compress.decode(encoded.data).original_mesh()
-    assert np.array_equal(F_out, F) and V_out.shape == V.shape
+    assert np.array_equal(canonical_faces(F_out), canonical_faces(F)) and V_out.shape == V.shape
     assert np.sqrt(np.mean(np.sum((V_out - V) ** 2, axis=1))) < 0.02
 
 

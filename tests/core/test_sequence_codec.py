@@ -5,6 +5,7 @@ import pytest
 
 from addon.core import sequence_codec as sc
 from addon.core.close_holes import close_holes, fill_matrix
+from addon.core.mesh_chunk import canonical_faces
 from addon.core.metrics import sequence_errors
 from addon.core.owv_stream import OwvError
 from addon.core.sequence import check_frames, compress_sequence, sequence_encoder
@@ -46,17 +47,24 @@ def test_decoder_reproduces_the_encoders_layers_exactly(sphere, encoder):
     encoded = encoder.encode(frames, 1e-3)
     decoded = sc.decode_sequence(encoded.data)
     np.testing.assert_array_equal(decoded.frames, encoded.decoded)
-    np.testing.assert_array_equal(decoded.faces, sphere[1])
+    np.testing.assert_array_equal(canonical_faces(decoded.faces), canonical_faces(sphere[1]))
     assert decoded.header.layers == len(frames) and encoded.layers[-1].end == len(encoded.data)
 
 
 @pytest.mark.parametrize("mode", sc.MODES)
 @pytest.mark.parametrize("step", [1e-2, 1e-4])
-def test_every_coordinate_is_within_half_a_step(sphere, encoder, mode, step):
-    """The per-vertex residual layer rounds what is left, whatever the prediction and image did."""
+def test_every_coordinate_is_within_the_dead_zone(sphere, encoder, mode, step):
+    """The per-vertex residual layer quantizes what is left, whatever the prediction and image did."""
     frames = wobble(sphere[0])
     decoded = sc.decode_sequence(encoder.encode(frames, step, mode=mode).data).frames
-    assert np.abs(decoded - frames).max() <= step / 2 * (1 + 1e-6)
+    error = np.abs(decoded - frames)
+    assert error.max() <= sc.DEAD_ZONE * step * (1 + 1e-6)
+    assert error.max() > 0.4 * step  # the bound is tight, not vacuous
+
+
+def test_dead_zone_by_hand():
+    x = np.array([-1.7, -0.66, -0.6, 0.0, 0.64, 0.66, 1.2, 1.66, 2.5])
+    np.testing.assert_array_equal(sc._dead_zone(x, 0.65), [-2, -1, 0, 0, 0, 1, 1, 2, 2])
 
 
 def test_inter_costs_less_than_intra_on_a_smooth_motion(sphere, encoder):

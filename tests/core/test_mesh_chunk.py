@@ -1,0 +1,54 @@
+"""The compact MESH chunk: exact connectivity (up to face order and rotation) and 12-bit positions."""
+
+import numpy as np
+import pytest
+
+from addon.core import mesh_chunk
+from addon.core.mesh_chunk import canonical_faces, decode_mesh, encode_mesh
+from addon.core.octahedral import sphere_to_square
+from addon.core.owv_stream import OwvError
+from tests.shapes import icosphere
+
+
+def mesh(shuffle):
+    V, F = icosphere(3)
+    if shuffle:  # a scrambled vertex order: the traversal is then cheaper than the input order
+        perm = np.random.default_rng(3).permutation(len(V))
+        V, F = V[perm], np.argsort(perm)[F]
+    return F, sphere_to_square(V)
+
+
+@pytest.mark.parametrize("shuffle", [False, True])
+def test_round_trip_keeps_vertex_order_and_oriented_triangles(shuffle):
+    F, UV = mesh(shuffle)
+    F_out, UV_out = decode_mesh(encode_mesh(F, UV), len(UV))
+    np.testing.assert_array_equal(canonical_faces(F_out), canonical_faces(F))
+    assert np.abs(UV_out - UV).max() <= 1.0 / (2 ** mesh_chunk.UV_BITS - 1) + 1e-12
+
+
+def test_canonical_faces_keep_orientation():
+    F = np.array([[2, 0, 1], [3, 1, 0]])
+    np.testing.assert_array_equal(canonical_faces(F), [[0, 1, 2], [0, 3, 1]])
+
+
+def test_scrambled_order_uses_the_traversal_and_costs_less_than_raw_indices():
+    F, UV = mesh(True)
+    payload = encode_mesh(F, UV)
+    assert payload[9] == 1  # traversal kind
+    assert len(payload) < 0.6 * (F.size * 4 + UV.size * 2)
+
+
+def test_hostile_payloads_raise_owv_errors():
+    F, UV = mesh(True)
+    payload = encode_mesh(F, UV)
+    with pytest.raises(OwvError, match="vertices"):
+        decode_mesh(payload, len(UV) + 1)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        mutated = bytearray(payload)
+        mutated[rng.integers(0, len(payload))] ^= 1 << int(rng.integers(0, 8))
+        try:
+            F_out, UV_out = decode_mesh(bytes(mutated), len(UV))
+        except OwvError:
+            continue
+        assert F_out.min() >= 0 and F_out.max() < len(UV) and np.abs(UV_out).max() <= 1.0
