@@ -11,9 +11,9 @@ EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 2
 
 
 def _commands():
-    from .commands import bake, batch, compress, decode, demo, export, info, parameterize, sequence
+    from .commands import bake, batch, compress, decode, deform, demo, export, info, parameterize, sequence
 
-    return (info, parameterize, bake, compress, decode, sequence, export, batch, demo)
+    return (info, parameterize, bake, compress, decode, deform, sequence, export, batch, demo)
 
 
 def build_parser():

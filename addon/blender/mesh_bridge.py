@@ -133,3 +133,24 @@ def read_image_pixels(image):
     values = np.empty(image.size[0] * image.size[1] * 4, dtype=np.float32)
     image.pixels.foreach_get(values)
     return values.reshape(-1, 4)
+
+
+def vertex_group_members(obj, name):
+    """Sorted indices of the vertices in ``obj``'s vertex group ``name`` with a weight above 0,
+    or None when the object has no such group."""
+    group = obj.vertex_groups.get(name)
+    if group is None:
+        return None
+    index = group.index
+    return np.array([v.index for v in obj.data.vertices
+                     if any(g.group == index and g.weight > 0 for g in v.groups)], dtype=np.int64)
+
+
+def set_vertex_group(obj, name, indices):
+    """Create or replace the vertex group ``name`` with ``indices`` at weight 1."""
+    group = obj.vertex_groups.get(name)
+    if group is not None:
+        obj.vertex_groups.remove(group)
+    group = obj.vertex_groups.new(name=name)
+    group.add([int(i) for i in indices], 1.0, "REPLACE")
+    return group

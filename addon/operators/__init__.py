@@ -1,8 +1,8 @@
 """Operators (``bpy.ops.octawave.*``); each is thin and calls ``core`` through the bridge."""
 
-from . import bake, compress, parameterize, sequence, validate
+from . import bake, compress, deform, parameterize, sequence, validate
 
-_modules = (validate, parameterize, bake, compress, sequence)
+_modules = (validate, parameterize, bake, compress, deform, sequence)
 
 
 def register():

@@ -70,9 +70,26 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
             for layer in report["layers"]:
                 col.label(text=f"{layer['label']}: {layer['bytes']:,} B, {layer['bpv']:.1f} bpv, {layer['psnr']:.1f} dB")
 
-        row = layout.box().row()
-        row.enabled = False
-        row.label(text="5. Deform", icon="DOT")
+        box = layout.box()
+        box.label(text="5. Deform", icon="MOD_MESHDEFORM")
+        box.prop(settings, "deform_target_kind")
+        if settings.deform_target_kind == "OBJECT":
+            box.prop_search(settings, "deform_target_name", context.scene, "objects", text="Object")
+        elif settings.deform_target_kind == "SHAPE_KEY" and obj is not None and obj.type == "MESH" and obj.data.shape_keys:
+            box.prop_search(settings, "deform_target_name", obj.data.shape_keys, "key_blocks", text="Shape Key")
+        box.prop(settings, "deform_layers")
+        op = box.operator("octawave.deform", icon="MOD_SIMPLEDEFORM")
+        op.target_kind = settings.deform_target_kind
+        op.target_name = settings.deform_target_name
+        op.layers = settings.deform_layers
+        op.close_holes = settings.close_holes
+        report = stored_report(obj, "deformation") if obj is not None and obj.type == "MESH" else None
+        if report is not None:
+            network = report["network"]
+            if network:
+                families = ", ".join(f"{k} {v}" for k, v in network["units_per_family"].items() if v)
+                box.label(text=f"Network: {families}")
+            box.label(text=f"{len(report['layers'])} layers, {report['handles']} handles, {report['roi']} free")
 
         box = layout.box()
         box.label(text="6. Sequence", icon="SEQUENCE")

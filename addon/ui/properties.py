@@ -3,10 +3,11 @@
 import json
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from ..operators.bake import IMAGE_SIZES
 from ..operators.common import PARAMETERIZE_METHODS
+from ..operators.deform import TARGET_KINDS as DEFORM_TARGETS
 from ..operators.sequence import MODES as SEQUENCE_MODES, SOURCES as SEQUENCE_SOURCES
 
 
@@ -26,6 +27,11 @@ class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
     compression_json: StringProperty(
         name="Compression Report",
         description="JSON report of the last compression of this mesh (bytes, bpv and errors per layer)",
+        default="",
+    )
+    deformation_json: StringProperty(
+        name="Deformation Report",
+        description="JSON report of the last deformation of this mesh (network units per family, timings, errors per layer)",
         default="",
     )
     sequence_json: StringProperty(
@@ -104,6 +110,16 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
         name="Self-Contained",
         description="Store connectivity and vertex positions so the stream decodes without this .blend",
         default=False,
+    )
+    deform_target_kind: EnumProperty(
+        name="Target", description="Where the 'OW Handles' vertices go", items=DEFORM_TARGETS, default="SHAPE_KEY",
+    )
+    deform_target_name: StringProperty(
+        name="Target Name", default="", description="The shape key or the object the handle targets come from",
+    )
+    deform_layers: IntProperty(
+        name="Layers", default=5, min=1, max=256,
+        description="Intermediate deformations written as OW Deform shape keys, at t = 1/K … 1",
     )
     sequence_source: EnumProperty(
         name="Source", description="What the layers of the sequence are", items=SEQUENCE_SOURCES,

@@ -9,7 +9,7 @@ import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DATA = os.environ.get("OCTAWAVE_DATA", os.path.join(os.path.dirname(REPO), "shared", "data"))
-BENCHMARKS = ("validate", "parameterize", "geometry_image", "codec", "sequence", "fuzz", "scale")
+BENCHMARKS = ("validate", "parameterize", "geometry_image", "codec", "sequence", "deform", "fuzz", "scale")
 
 
 def markdown(table):

@@ -1,0 +1,124 @@
+"""Laplacian mesh editing with rotation-aware differential coordinates (DESIGN §Pipeline 5).
+
+The editor minimizes ``Σ_i A_i ‖(M⁻¹ L x)_i − R_i δ_i‖²`` over the free vertices, where ``L`` is
+the cotangent Laplacian, ``M`` the lumped (barycentric) vertex areas, ``δ = M⁻¹ L V`` the rest
+shape's differential coordinates and ``R_i`` a rotation per vertex. Constrained vertices
+(handles and everything outside the region of interest) are held exactly. The normal
+equations ``L M⁻¹ L x = L R δ`` have a matrix that depends only on the rest mesh and the
+constrained set, so it is factorized once and reused for every layer and every iteration.
+
+Rotations: ``R_i`` starts from a guide deformation (for instance the wavelet network's
+prediction) and is re-estimated from the solution a few times, each vertex's rotation being
+the best fit (Procrustes, cotangent weights) between its rest and deformed one-ring edges.
+With identity rotations the solution is the biharmonic displacement of the constraints.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .vector import cross
+
+
+def cotangent_laplacian(V, F):
+    """``L`` (n, n) = D − W with ``w_ij = (cot α + cot β) / 2`` and lumped areas ``M`` (n,).
+
+    ``L`` is symmetric positive semidefinite; ``M`` is one third of the incident triangle areas.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    n = len(V)
+    rows, cols, weights = [], [], []
+    doubled_area = np.linalg.norm(cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    safe = np.maximum(doubled_area, 1e-300)
+    for corner in range(3):
+        i, j, k = F[:, corner], F[:, (corner + 1) % 3], F[:, (corner + 2) % 3]
+        a, b = V[j] - V[i], V[k] - V[i]
+        cot = np.einsum("ij,ij->i", a, b) / safe  # the angle at i faces edge j–k
+        rows += [j, k]
+        cols += [k, j]
+        weights += [0.5 * cot, 0.5 * cot]
+    W = sp.csr_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    L = sp.diags(np.asarray(W.sum(axis=1)).ravel()) - W
+    M = np.bincount(F.ravel(), weights=np.repeat(doubled_area / 6.0, 3), minlength=n)
+    return L.tocsr(), np.maximum(M, 1e-300)
+
+
+def fit_rotations(V, X, edges, weights, n):
+    """Per-vertex rotations (n, 3, 3) best mapping rest one-ring edges of ``V`` onto those of ``X``."""
+    i, j = edges[:, 0], edges[:, 1]
+    e_rest, e_new = V[i] - V[j], X[i] - X[j]
+    outer = weights[:, None, None] * e_rest[:, :, None] * e_new[:, None, :]  # (edges, 3, 3)
+    S = np.zeros((n, 3, 3))
+    for a in range(3):
+        for b in range(3):  # 9 bincounts: each vertex sums its edges (both directions are listed)
+            S[:, a, b] = np.bincount(i, weights=outer[:, a, b], minlength=n)
+    U, _, Vt = np.linalg.svd(S)
+    R = np.einsum("nji,nkj->nik", Vt, U)  # R = V Uᵀ
+    flip = np.linalg.det(R) < 0
+    if flip.any():
+        Vt[flip, 2] *= -1
+        R[flip] = np.einsum("nji,nkj->nik", Vt[flip], U[flip])
+    return R
+
+
+class LaplacianEditor:
+    """Factorized editing system of one rest mesh and one set of constrained vertices.
+
+    Parameters
+    ----------
+    V, F : the rest mesh, (n, 3) and (m, 3)
+    constrained : (c,) int   vertices held at given positions (handles plus the fixed region)
+    """
+
+    def __init__(self, V, F, constrained):
+        self.V = np.asarray(V, dtype=np.float64)
+        n = len(self.V)
+        self.constrained = np.asarray(constrained, dtype=np.int64)  # targets come in this order
+        if len(self.constrained) == 0:
+            raise ValueError("Laplacian editing needs at least one constrained vertex")
+        if self.constrained.min() < 0 or self.constrained.max() >= n:
+            raise ValueError("a constrained vertex index is outside the mesh")
+        if len(np.unique(self.constrained)) != len(self.constrained):
+            raise ValueError("a vertex is constrained twice")
+        self.free = np.setdiff1d(np.arange(n), self.constrained)
+        L, M = cotangent_laplacian(self.V, F)
+        self.L = L
+        K = (L @ sp.diags(1.0 / M) @ L).tocsc()
+        self.K_fc = K[self.free][:, self.constrained]
+        self.solve_free = spla.factorized(K[self.free][:, self.free].tocsc()) if len(self.free) else None
+        self.delta = (L @ self.V) / M[:, None]  # δ = M⁻¹ L V
+        coo = sp.triu(L, k=1).tocoo()
+        pairs = np.stack([coo.row, coo.col], axis=1)
+        self.edges = np.concatenate([pairs, pairs[:, ::-1]])
+        self.edge_weights = np.abs(np.concatenate([coo.data, coo.data]))  # |cot| keeps obtuse pairs from flipping
+
+    def interpolate(self, values):
+        """The biharmonic field (n, 3) that takes ``values`` (c, 3) at the constrained vertices."""
+        X = np.zeros((len(self.V), 3))
+        X[self.constrained] = values
+        if self.solve_free is not None:
+            b = -(self.K_fc @ np.asarray(values, dtype=np.float64))
+            X[self.free] = np.column_stack([self.solve_free(b[:, c]) for c in range(3)])
+        return X
+
+    def solve(self, targets, guide=None, iterations=3):
+        """Positions (n, 3) with the constrained vertices at ``targets`` (c, 3).
+
+        ``guide`` (n, 3): a deformation to take the first rotations from (None: identity);
+        ``iterations``: rotation re-estimations from the solution after the first solve.
+        """
+        targets = np.asarray(targets, dtype=np.float64)
+        n = len(self.V)
+        X = self.V.copy() if guide is None else np.asarray(guide, dtype=np.float64).copy()
+        X[self.constrained] = targets
+        R = None if guide is None else fit_rotations(self.V, X, self.edges, self.edge_weights, n)
+        for iteration in range(iterations + 1):
+            delta = self.delta if R is None else np.einsum("nij,nj->ni", R, self.delta)
+            rhs = self.L @ delta  # L R δ (the areas cancel: M · M⁻¹)
+            if self.solve_free is not None:
+                b = rhs[self.free] - self.K_fc @ targets
+                X[self.free] = np.column_stack([self.solve_free(b[:, c]) for c in range(3)])
+            if iteration < iterations:
+                R = fit_rotations(self.V, X, self.edges, self.edge_weights, n)
+        return X

@@ -1,0 +1,133 @@
+"""``octawave.deform``: handle editing by the wavelet network and Laplacian editing, one shape key
+``OW Deform k`` per layer ``t = k / K``."""
+
+import json
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+
+from . import common
+
+DEFORM_PREFIX = "OW Deform "
+HANDLES_GROUP, ROI_GROUP = "OW Handles", "OW ROI"
+TARGET_KINDS = (
+    ("SHAPE_KEY", "Shape Key", "The handles go where a shape key of this object puts them"),
+    ("OBJECT", "Object", "The handles go to the same vertices of another mesh object with the same vertex count"),
+    ("EVALUATED", "Hooks / Modifiers", "The handles go where the object's own modifiers (hook empties) move them"),
+)
+
+
+class DeformRefused(ValueError):
+    """The object, its groups or the target cannot drive a deformation; the message says why."""
+
+
+def handle_targets(context, obj, kind, name, handles):
+    """Local-space target positions (h, 3) of the handles."""
+    import numpy as np
+
+    from ..blender import mesh_bridge
+
+    if kind == "SHAPE_KEY":
+        keys = obj.data.shape_keys
+        block = keys.key_blocks.get(name) if keys is not None else None
+        if block is None:
+            raise DeformRefused(f"the object has no shape key '{name}' to take the handle targets from")
+        return mesh_bridge.shape_key_positions(block)[handles]
+    if kind == "OBJECT":
+        target = bpy.data.objects.get(name)
+        if target is None or target.type != "MESH" or target == obj:
+            raise DeformRefused(f"'{name}' is not another mesh object to take the handle targets from")
+        V = mesh_bridge.vertex_positions(target.data)
+        if len(V) != len(obj.data.vertices):
+            raise DeformRefused(f"'{name}' has {len(V)} vertices, the object {len(obj.data.vertices)}: handle "
+                                "targets need the same vertex count")
+        to_local = np.array(obj.matrix_world.inverted() @ target.matrix_world)
+        return V[handles] @ to_local[:3, :3].T + to_local[:3, 3]
+    V, _ = mesh_bridge.mesh_arrays(obj, context.evaluated_depsgraph_get())
+    if len(V) != len(obj.data.vertices):
+        raise DeformRefused("the object's modifiers change its vertex count; hooks must only move vertices")
+    return V[handles]
+
+
+class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
+    """Move the 'OW Handles' vertices to their targets with a detail-preserving deformation, written as OW Deform shape keys"""
+
+    bl_idname = "octawave.deform"
+    bl_label = "Deform"
+    bl_options = {"REGISTER", "UNDO"}
+
+    target_kind: EnumProperty(name="Target", items=TARGET_KINDS, default="SHAPE_KEY",
+                              description="Where the handle vertices go")
+    target_name: StringProperty(name="Target Name", default="",
+                                description="The shape key or the object the handle targets come from")
+    layers: IntProperty(name="Layers", default=5, min=1, max=256,
+                        description="Intermediate deformations written as shape keys, at t = 1/K … 1")
+    wavelets: IntProperty(name="Wavelet Units", default=15, min=0, max=100,
+                          description="Hidden units of the wavelet network that guides the solve (0: no network)")
+    rotation_iterations: IntProperty(name="Rotation Iterations", default=10, min=0, max=100,
+                                     description="Times the local rotations are re-estimated from the solution per layer")
+    roi_radius: FloatProperty(name="Region Radius", default=0.25, min=0.001, max=1.0,
+                              description="Without an 'OW ROI' group: edge-path distance from the handles, as a "
+                                          "fraction of the bounding-box diagonal, inside which vertices may move "
+                                          "(1: the whole mesh)")
+
+    @classmethod
+    def poll(cls, context):
+        if not common.poll_selected_meshes(cls, context):
+            return False
+        if context.active_object.vertex_groups.get(HANDLES_GROUP) is None:
+            cls.poll_message_set(f"Put the vertices to move in a vertex group named '{HANDLES_GROUP}'")
+            return False
+        return True
+
+    def execute(self, context):
+        obj = context.active_object
+        wm = context.window_manager
+        wm.progress_begin(0, self.layers + 1)
+        try:
+            message = self._deform(context, obj, wm)
+        except (DeformRefused, ValueError) as error:
+            self.report({"ERROR"}, f"{obj.name}: {error}")
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        self.report({"INFO"}, f"{obj.name}: {message}")
+        return {"FINISHED"}
+
+    def _deform(self, context, obj, wm):
+        from ..blender import mesh_bridge
+        from ..core.deform import HandleDeformer
+
+        V, F, _, _ = common.surface_arrays(obj, self.close_holes)
+        handles = mesh_bridge.vertex_group_members(obj, HANDLES_GROUP)
+        if handles is None or len(handles) == 0:
+            raise DeformRefused(f"the '{HANDLES_GROUP}' vertex group is empty")
+        roi = mesh_bridge.vertex_group_members(obj, ROI_GROUP)
+        if roi is not None and len(roi) == 0:
+            raise DeformRefused(f"the '{ROI_GROUP}' vertex group is empty (delete it to grow the region from the handles)")
+        targets = handle_targets(context, obj, self.target_kind, self.target_name, handles)
+        deformer = HandleDeformer(V, F, handles, targets, roi=roi, roi_radius=self.roi_radius, units=self.wavelets,
+                                  rotation_iterations=self.rotation_iterations)
+        wm.progress_update(1)
+        layers, reports = [], []
+        for k in range(1, self.layers + 1):
+            X, report = deformer.layer(k / self.layers)
+            layers.append(X)
+            reports.append(report)
+            wm.progress_update(k + 1)
+        keys = obj.data.shape_keys
+        if keys is not None:
+            for block in [b for b in keys.key_blocks if b.name.startswith(DEFORM_PREFIX)]:
+                obj.shape_key_remove(block)
+        for k, X in enumerate(layers, start=1):
+            mesh_bridge.write_shape_key(obj, f"{DEFORM_PREFIX}{k}", X)
+        network = deformer.network.report if deformer.network is not None else None
+        obj.octawave.deformation_json = json.dumps(
+            {"handles": len(handles), "roi": len(deformer.roi), "fixed": len(deformer.fixed),
+             "setup_seconds": deformer.setup_seconds, "network": network, "layers": reports})
+        return (f"{self.layers} layers from {len(handles)} handles over {len(deformer.roi)} vertices; "
+                f"last layer {reports[-1]['seconds']:.2f} s")
+
+
+classes = (OCTAWAVE_OT_deform,)
+register, unregister = bpy.utils.register_classes_factory(classes)

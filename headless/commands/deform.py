@@ -1,0 +1,111 @@
+"""``deform MESH --target TARGET --handles IDS.txt -o OUT_DIR|OUT.blend``: handle editing in layers."""
+
+import os
+
+import numpy as np
+
+from addon.ui.properties import stored_report
+
+from .. import cli, scene
+from ..errors import Refused
+
+
+def add_parser(sub):
+    parser = sub.add_parser("deform", help="move handle vertices to a target's and write the layers in between",
+                            description="The handles (0-based vertex indices, whitespace or comma separated) go to "
+                                        "the same vertices of TARGET, which must have MESH's vertex count; the "
+                                        "wavelet network and Laplacian editing fill in every other vertex. Layers "
+                                        "t = 1/K … 1 are written as OBJ files (input vertex order) or a .blend.")
+    parser.add_argument("mesh", metavar="MESH")
+    parser.add_argument("--target", required=True, metavar="TARGET", help="mesh file with the handles' targets")
+    parser.add_argument("--handles", required=True, metavar="IDS.txt", help="handle vertex indices")
+    parser.add_argument("--roi", metavar="IDS.txt", help="region-of-interest vertex indices (default: grown from the handles)")
+    parser.add_argument("--roi-radius", type=float, default=0.25,
+                        help="without --roi: edge-path radius around the handles / bounding-box diagonal (default 0.25)")
+    parser.add_argument("--layers", type=int, default=5, help="layers K (default 5)")
+    parser.add_argument("--wavelets", type=int, default=15, help="wavelet-network hidden units (default 15; 0: none)")
+    parser.add_argument("--rotation-iterations", type=int, default=10, help="rotation re-estimations per layer (default 10)")
+    parser.add_argument("-o", "--out", required=True, metavar="OUT_DIR|OUT.blend")
+    cli.add_mesh_options(parser)
+    return parser
+
+
+def read_indices(path, n, what):
+    """Distinct vertex indices from a text file, each checked against the vertex count ``n``."""
+    if not os.path.isfile(path):
+        raise Refused(f"no such file: {path}")
+    with open(path, encoding="utf-8", errors="replace") as handle:
+        words = handle.read().replace(",", " ").split()
+    try:
+        indices = np.array([int(word) for word in words], dtype=np.int64)
+    except ValueError:
+        raise Refused(f"{os.path.basename(path)}: {what} must be whole numbers (0-based vertex indices)") from None
+    if len(indices) == 0:
+        raise Refused(f"{os.path.basename(path)} lists no {what}")
+    if indices.min() < 0 or indices.max() >= n:
+        raise Refused(f"{os.path.basename(path)}: {what} must lie in 0..{n - 1}, found {int(indices.min())}..{int(indices.max())}")
+    if len(np.unique(indices)) != len(indices):
+        raise Refused(f"{os.path.basename(path)} lists a vertex twice")
+    return indices
+
+
+def run(args):
+    import bpy
+
+    from addon.blender import mesh_bridge
+    from addon.core.mesh_files import write_obj
+    from addon.operators.deform import HANDLES_GROUP, ROI_GROUP
+
+    if args.layers < 1 or args.wavelets < 0 or args.rotation_iterations < 0:
+        raise Refused("--layers must be at least 1, --wavelets and --rotation-iterations at least 0")
+    to_blend = args.out.lower().endswith(".blend")
+    if not to_blend and os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise Refused(f"--out must be a folder or a .blend file, not {args.out}")
+    (obj,) = _single(scene.load_meshes(args.mesh), args.mesh)
+    n = len(obj.data.vertices)
+    handles = read_indices(args.handles, n, "handles")
+    roi = read_indices(args.roi, n, "region vertices") if args.roi else None
+    before = set(bpy.data.objects)
+    if not os.path.isfile(args.target):
+        raise Refused(f"no such file: {args.target}")
+    with scene.quiet_stdout():
+        scene._import(args.target, os.path.splitext(args.target)[1].lower())
+    (target,) = _single([o for o in bpy.data.objects if o not in before and o.type == "MESH"], args.target)
+    if len(target.data.vertices) != n:
+        raise Refused(f"{os.path.basename(args.target)} has {len(target.data.vertices)} vertices, {os.path.basename(args.mesh)} "
+                      f"{n}: the target must list the same vertices (morphing onto other connectivity is not "
+                      "available in this harness)")
+    mesh_bridge.set_vertex_group(obj, HANDLES_GROUP, handles)
+    if roi is not None:
+        mesh_bridge.set_vertex_group(obj, ROI_GROUP, roi)
+    scene.select([obj])
+    scene.run_operator("deform", target_kind="OBJECT", target_name=target.name, layers=args.layers,
+                       wavelets=args.wavelets, rotation_iterations=args.rotation_iterations,
+                       roi_radius=min(max(args.roi_radius, 0.001), 1.0), close_holes=args.close_holes)
+    report = stored_report(obj, "deformation")
+    blocks = [b for b in obj.data.shape_keys.key_blocks if b.name.startswith("OW Deform ")]
+    if to_blend:
+        bpy.data.objects.remove(target)
+        bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args.out), check_existing=False)
+    else:
+        os.makedirs(args.out, exist_ok=True)
+        F = mesh_bridge.mesh_arrays(obj)[1]
+        for k, block in enumerate(blocks, start=1):
+            write_obj(os.path.join(args.out, f"deform_{k:04d}.obj"), mesh_bridge.shape_key_positions(block), F,
+                      header=f"OctaWave deformation layer {k} of {len(blocks)}")
+    network = report["network"]
+    if network:
+        families = ", ".join(f"{k} {v}" for k, v in network["units_per_family"].items() if v)
+        print(f"  network: {network['units']} units ({families}), training rms {network['rms']:.3g}, "
+              f"{network['iterations']} LM iterations, {network['seconds']:.2f} s")
+    for k, layer in enumerate(report["layers"], start=1):
+        print(f"  layer {k} (t = {layer['t']:.3f}): {layer['seconds']:.2f} s, feature alignment error "
+              f"{layer['feature_alignment_error']:.3g}, fixed distortion {layer['fixed_distortion']:.3g}")
+    print(f"-> {args.out}")
+    return dict(report, command="deform", mesh=args.mesh, target=args.target, out=args.out)
+
+
+def _single(objects, path):
+    if len(objects) != 1:
+        raise Refused(f"{os.path.basename(path)} holds {len(objects)} meshes; deform takes one")
+    return objects
