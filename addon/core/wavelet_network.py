@@ -19,8 +19,8 @@ from .mother_wavelets import FAMILIES
 
 DILATIONS = (0.5, 0.25, 0.125, 0.0625)  # candidate dilations, in units of the input box
 MIN_DILATION, MAX_DILATION = 1e-3, 10.0  # LM keeps dilations in this range (input-box units)
-MAX_TRANSLATIONS = 64
-FAMILY_STARTS = 1  # single-family selections refined besides the multi-family one  # candidate centres per dilation and family (farthest-point samples)
+MAX_TRANSLATIONS = 64  # candidate centres per dilation and family (farthest-point samples)
+FAMILY_STARTS = 1  # single-family selections refined besides the multi-family one
 BASELINE_FAMILIES = FAMILIES + ("gaussian",)  # "gaussian" is the RBF baseline, not a wavelet
 
 

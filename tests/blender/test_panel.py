@@ -31,6 +31,13 @@ def test_panel_draw_runs_every_step_with_reports(scene):
     bpy.ops.octawave.parameterize()
     bpy.ops.octawave.bake_geometry_image(size="65")
     bpy.ops.octawave.compress(size="65", keep="5,20", measure_surface=False)
+    from addon.blender import mesh_bridge
+
+    V = mesh_bridge.vertex_positions(obj.data)
+    mesh_bridge.set_vertex_group(obj, "OW Handles", [0, 1, 2])
+    mesh_bridge.write_shape_key(obj, "Moved", V + 0.1)
+    bpy.ops.octawave.deform(target_kind="SHAPE_KEY", target_name="Moved", layers=2)
+    bpy.ops.octawave.compress_sequence(target_psnr=40.0)
     log = []
     fake = type("P", (), {"layout": _Layout(log)})()
     panel.OCTAWAVE_PT_main.draw(fake, bpy.context)
@@ -39,7 +46,9 @@ def test_panel_draw_runs_every_step_with_reports(scene):
     assert any("flipped triangles" in t for t in labels)
     operators = [args[0] for name, args, kw in log if name == "operator"]
     assert operators == ["octawave.validate", "octawave.parameterize", "octawave.bake_geometry_image",
-                         "octawave.compress"]
+                         "octawave.compress", "octawave.deform", "octawave.compress_sequence"]
     assert any(t.startswith("20%:") for t in labels)
     assert any("round trip" in t for t in labels)
+    assert any(t.startswith("Network:") for t in labels) and any("2 layers, 3 handles" in t for t in labels)
+    assert any("bpvf" in t for t in labels) and any("KG error" in t for t in labels)
     assert obj.name in bpy.data.objects

@@ -22,7 +22,7 @@ def harness(*args, timeout=600):
 def test_help_on_every_command():
     top = harness("--help")
     assert top.returncode == 0 and "info" in top.stdout and "demo" in top.stdout
-    for command in ("info", "parameterize", "bake", "compress", "decode", "sequence", "export", "batch", "demo"):
+    for command in ("info", "parameterize", "bake", "compress", "decode", "deform", "sequence", "export", "batch", "demo"):
         result = harness(command, "--help")
         assert result.returncode == 0 and "--report" in result.stdout, command
 
@@ -148,6 +148,7 @@ def test_bake_refuses_bad_settings(data, args, message):
 
 
 def test_compress_then_decode_every_layer(data, tmp_path):
+    from addon.core.mesh_chunk import canonical_faces
     from tests.meshdata import load
 
     stream, report_path = tmp_path / "spot.owv", tmp_path / "r.json"
@@ -165,7 +166,7 @@ def test_compress_then_decode_every_layer(data, tmp_path):
         decoded = harness("decode", str(prefix), "-o", str(out))
         assert decoded.returncode == 0, decoded.stderr
         W, G = load(str(out))
-        assert np.array_equal(G, F) and W.shape == V.shape
+        assert np.array_equal(canonical_faces(G), canonical_faces(F)) and W.shape == V.shape
         d = np.linalg.norm(V.max(0) - V.min(0))
         psnr = 20 * np.log10(d / np.sqrt(np.mean(np.sum((W - V) ** 2, axis=1))))
         assert psnr == pytest.approx(layer["psnr"], abs=0.2)  # 9-digit OBJ output

@@ -113,3 +113,4 @@ def test_frames_with_different_connectivity_are_refused(tmp_path, data):
     result = harness("sequence", str(folder), "-o", str(tmp_path / "x.owv"))
     assert result.returncode == 2 and "same connectivity in every frame" in result.stderr
     assert not (tmp_path / "x.owv").exists()
+

@@ -1,0 +1,111 @@
+"""``octawave.deform`` in real bpy: handle targets from a shape key, an object or hook empties."""
+
+import bpy
+import numpy as np
+import pytest
+
+from addon.blender import mesh_bridge
+from addon.ui.properties import stored_report
+from tests import shapes
+from tests.blender.helpers import fingerprint, mesh_object
+
+
+@pytest.fixture
+def capsule(scene):
+    V, F = shapes.icosphere(3)
+    obj = mesh_object(V * np.array([0.5, 0.5, 2.0]), F, "Capsule")
+    top = np.flatnonzero(obj_positions(obj)[:, 2] > 1.6)
+    bottom = np.flatnonzero(obj_positions(obj)[:, 2] < -1.6)
+    mesh_bridge.set_vertex_group(obj, "OW Handles", np.concatenate([top, bottom]))
+    return obj, top, bottom
+
+
+def obj_positions(obj):
+    return mesh_bridge.vertex_positions(obj.data)
+
+
+def bent(obj, top):
+    V = obj_positions(obj)
+    moved = V.copy()
+    moved[top] += [0.8, 0.0, -0.3]
+    return moved
+
+
+def test_shape_key_target_gives_keyed_layers_and_a_report(capsule):
+    obj, top, bottom = capsule
+    rest = obj_positions(obj)
+    mesh_bridge.write_shape_key(obj, "Bent", bent(obj, top))
+    assert bpy.ops.octawave.deform(target_kind="SHAPE_KEY", target_name="Bent", layers=4, roi_radius=1.0) == {"FINISHED"}
+    names = [b.name for b in obj.data.shape_keys.key_blocks]
+    assert names == ["Basis", "Bent"] + [f"OW Deform {k}" for k in range(1, 5)]
+    keys = obj.data.shape_keys.key_blocks
+    for k in range(1, 5):
+        X = mesh_bridge.shape_key_positions(keys[f"OW Deform {k}"])
+        np.testing.assert_allclose(X[top], rest[top] + k / 4 * np.array([0.8, 0.0, -0.3]), atol=1e-5)
+        np.testing.assert_allclose(X[bottom], rest[bottom], atol=1e-5)
+    middle = np.flatnonzero(np.abs(rest[:, 2]) < 0.2)
+    assert (mesh_bridge.shape_key_positions(keys["OW Deform 4"])[middle, 0] - rest[middle, 0]).mean() > 0.1
+    report = stored_report(obj, "deformation")
+    assert report["handles"] == len(top) + len(bottom) and len(report["layers"]) == 4
+    assert sum(report["network"]["units_per_family"].values()) == report["network"]["units"]
+
+
+def test_object_target_and_a_rerun_replaces_the_layers(capsule):
+    obj, top, _ = capsule
+    other = mesh_object(bent(obj, top), mesh_bridge.mesh_arrays(obj)[1], "Target")
+    other.location = (5.0, 0.0, 0.0)  # its vertices are brought into the deformed object's space
+    bpy.context.view_layer.update()
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    assert bpy.ops.octawave.deform(target_kind="OBJECT", target_name="Target", layers=3) == {"FINISHED"}
+    assert bpy.ops.octawave.deform(target_kind="OBJECT", target_name="Target", layers=2) == {"FINISHED"}
+    names = [b.name for b in obj.data.shape_keys.key_blocks]
+    assert names == ["Basis", "OW Deform 1", "OW Deform 2"]
+    X = mesh_bridge.shape_key_positions(obj.data.shape_keys.key_blocks["OW Deform 2"])
+    np.testing.assert_allclose(X[top], bent(obj, top)[top] + [5.0, 0.0, 0.0], atol=1e-4)
+
+
+def test_hook_empties_move_the_handles(capsule):
+    obj, top, _ = capsule
+    empty = bpy.data.objects.new("Hook", None)
+    bpy.context.collection.objects.link(empty)
+    hook = obj.modifiers.new("Hook", "HOOK")
+    hook.object = empty
+    hook.vertex_indices_set([int(i) for i in top])
+    empty.location = (0.5, 0.0, 0.0)
+    bpy.context.view_layer.update()
+    assert bpy.ops.octawave.deform(target_kind="EVALUATED", layers=1) == {"FINISHED"}
+    X = mesh_bridge.shape_key_positions(obj.data.shape_keys.key_blocks["OW Deform 1"])
+    np.testing.assert_allclose(X[top], obj_positions(obj)[top] + [0.5, 0.0, 0.0], atol=1e-4)
+
+
+@pytest.mark.parametrize("settings, message", [
+    (dict(target_kind="SHAPE_KEY", target_name="Nope"), "no shape key 'Nope'"),
+    (dict(target_kind="OBJECT", target_name="Nope"), "'Nope' is not another mesh object"),
+])
+def test_bad_targets_are_refused_and_nothing_changes(capsule, settings, message):
+    before = fingerprint()
+    with pytest.raises(RuntimeError, match=message):
+        bpy.ops.octawave.deform(**settings)
+    assert fingerprint() == before
+
+
+def test_a_target_with_another_vertex_count_is_refused(capsule):
+    V, F = shapes.icosphere(2)
+    mesh_object(V, F, "Small")
+    obj = capsule[0]
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    with pytest.raises(RuntimeError, match="same vertex count"):
+        bpy.ops.octawave.deform(target_kind="OBJECT", target_name="Small")
+
+
+def test_poll_and_an_empty_group(scene):
+    V, F = shapes.icosphere(2)
+    obj = mesh_object(V, F)
+    assert not bpy.ops.octawave.deform.poll()
+    obj.vertex_groups.new(name="OW Handles")
+    before = fingerprint()
+    with pytest.raises(RuntimeError, match="group is empty"):
+        bpy.ops.octawave.deform(target_kind="EVALUATED")
+    assert fingerprint() == before

@@ -1,0 +1,101 @@
+"""Laplacian editing and handle deformation on a sphere and a bar: exact and symmetric cases."""
+
+import numpy as np
+import pytest
+
+from addon.core.deform import HandleDeformer, grow_region
+from addon.core.laplacian_editing import LaplacianEditor, cotangent_laplacian
+from tests.shapes import icosphere
+
+
+def rotation_z(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    V, F = icosphere(3)
+    return V * np.array([1.0, 1.0, 2.0]), F
+
+
+def test_cotangent_laplacian_of_a_sphere():
+    V, F = icosphere(3)
+    L, M = cotangent_laplacian(V, F)
+    assert abs(L - L.T).max() < 1e-12 and np.allclose(L @ np.ones(len(V)), 0)
+    assert M.sum() == pytest.approx(4 * np.pi, rel=0.02)
+    # the Laplace–Beltrami of the position is −2 × the mean curvature normal: 2/r · n on a unit sphere
+    mean_curvature_normal = (L @ V) / M[:, None]
+    radial = np.einsum("ij,ij->i", mean_curvature_normal, V)
+    assert np.median(radial) == pytest.approx(2.0, rel=0.01)
+    assert np.abs(radial - 2.0).max() < 0.3  # the 12 valence-5 vertices are the worst (lumped areas)
+
+
+def test_constraints_at_rest_give_the_rest_shape(sphere):
+    V, F = sphere
+    editor = LaplacianEditor(V, F, np.arange(0, len(V), 7))
+    np.testing.assert_allclose(editor.solve(V[editor.constrained], iterations=2), V, atol=1e-9)
+
+
+def test_a_rigid_motion_of_every_constraint_moves_the_mesh_rigidly(sphere):
+    """With rotations re-estimated, a 90° turn keeps every detail; without them it shears."""
+    V, F = sphere
+    constrained = np.arange(0, len(V), 5)
+    R = rotation_z(np.pi / 2)
+    editor = LaplacianEditor(V, F, constrained)
+    rotated = editor.solve(V[constrained] @ R.T + [0.3, 0, 0], iterations=15)
+    assert np.abs(rotated - (V @ R.T + [0.3, 0, 0])).max() < 1e-3
+    sheared = editor.solve(V[constrained] @ R.T + [0.3, 0, 0], iterations=0)
+    assert np.abs(sheared - (V @ R.T + [0.3, 0, 0])).max() > 1e-3
+
+
+def test_identity_rotations_give_the_biharmonic_interpolation(sphere):
+    V, F = sphere
+    editor = LaplacianEditor(V, F, np.arange(0, len(V), 9))
+    shift = np.random.default_rng(0).normal(size=(len(editor.constrained), 3)) * 0.05
+    solved = editor.solve(V[editor.constrained] + shift, iterations=0)
+    np.testing.assert_allclose(solved - V, editor.interpolate(shift), atol=1e-10)
+
+
+def test_bad_constraints_are_refused(sphere):
+    V, F = sphere
+    with pytest.raises(ValueError, match="at least one"):
+        LaplacianEditor(V, F, [])
+    with pytest.raises(ValueError, match="outside the mesh"):
+        LaplacianEditor(V, F, [len(V)])
+    with pytest.raises(ValueError, match="twice"):
+        LaplacianEditor(V, F, [3, 3])
+
+
+def test_region_grows_by_edge_path_distance(sphere):
+    V, F = sphere
+    top = int(np.argmax(V[:, 2]))
+    region = grow_region(V, F, [top], 1.0)
+    assert top in region and 0 < len(region) < len(V)
+    assert V[region, 2].min() > V[:, 2].max() - 1.0 - 1e-9  # a path is never shorter than the straight line
+
+
+def test_handle_layers_move_from_rest_to_target_and_keep_the_fixed_region(sphere):
+    V, F = sphere
+    top = np.flatnonzero(V[:, 2] > 1.7)
+    targets = V[top] + [0.4, 0.0, 0.2]
+    deformer = HandleDeformer(V, F, top, targets, roi_radius=0.3, units=5)
+    assert len(deformer.fixed) > 0
+    start, _ = deformer.layer(0.0)
+    np.testing.assert_allclose(start, V, atol=1e-9)
+    end, report = deformer.layer(1.0)
+    np.testing.assert_allclose(end[top], targets, atol=1e-9)
+    np.testing.assert_array_equal(end[deformer.fixed], V[deformer.fixed])
+    assert report["feature_alignment_error"] < 1e-8 and report["fixed_distortion"] == 0
+    half, _ = deformer.layer(0.5)
+    np.testing.assert_allclose(half[top], V[top] + 0.5 * (targets - V[top]), atol=1e-9)
+
+
+def test_handle_deformer_refuses_bad_handles(sphere):
+    V, F = sphere
+    with pytest.raises(ValueError, match="no handle"):
+        HandleDeformer(V, F, [], np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="one finite target per handle"):
+        HandleDeformer(V, F, [1, 2], np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="distinct vertices"):
+        HandleDeformer(V, F, [1, 1], np.zeros((2, 3)))

@@ -1,0 +1,43 @@
+"""``deform`` as a user runs it, on the cactus poses (the ground truth the benchmark uses)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tests.harness.test_cli import harness
+from tests.meshdata import read_obj_arrays
+
+pytest.importorskip("bpy")
+
+def test_deform_harness_follows_a_cactus_pose(tmp_path, data):
+    from addon.core.wavelet_network import farthest_points
+    from tests.blender.readers import read_ply
+
+    rest, faces = read_ply(data("sequences", "cactus", "cactus0.ply"))
+    pose = read_ply(data("sequences", "cactus", "cactus5.ply"))[0]
+    handles = farthest_points(rest, 105)
+    (tmp_path / "h.txt").write_text(" ".join(map(str, handles)))
+    result = harness("deform", data("sequences", "cactus", "cactus0.ply"), "--target",
+                     data("sequences", "cactus", "cactus5.ply"), "--handles", str(tmp_path / "h.txt"),
+                     "--roi-radius", "1", "--layers", "2", "-o", str(tmp_path / "out"), "--report", str(tmp_path / "r.json"))
+    assert result.returncode == 0, result.stderr
+    last = read_obj_arrays(str(tmp_path / "out" / "deform_0002.obj"))[0]
+    d = np.linalg.norm(np.ptp(rest, axis=0))
+    assert np.sqrt(np.mean(np.sum((last - pose) ** 2, axis=1))) / d < 0.001  # Blender's modifier: 0.097 %
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert len(report["layers"]) == 2 and report["handles"] == 105
+
+
+def test_deform_harness_refuses_bad_handle_files(tmp_path, data):
+    (tmp_path / "h.txt").write_text("1 2 x")
+    mesh = data("sequences", "cactus", "cactus0.ply")
+    result = harness("deform", mesh, "--target", mesh, "--handles", str(tmp_path / "h.txt"), "-o", str(tmp_path / "o"))
+    assert result.returncode == 2 and "whole numbers" in result.stderr
+    (tmp_path / "h.txt").write_text("1 99999")
+    result = harness("deform", mesh, "--target", mesh, "--handles", str(tmp_path / "h.txt"), "-o", str(tmp_path / "o"))
+    assert result.returncode == 2 and "must lie in 0..5260" in result.stderr
+    (tmp_path / "h.txt").write_text("1 2")
+    result = harness("deform", mesh, "--target", data("meshes", "bunny.obj"), "--handles", str(tmp_path / "h.txt"),
+                     "-o", str(tmp_path / "o"))
+    assert result.returncode == 2 and "same vertices" in result.stderr
