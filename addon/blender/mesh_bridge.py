@@ -135,22 +135,28 @@ def read_image_pixels(image):
     return values.reshape(-1, 4)
 
 
-def vertex_group_members(obj, name):
-    """Sorted indices of the vertices in ``obj``'s vertex group ``name`` with a weight above 0,
-    or None when the object has no such group."""
+def vertex_group_members(obj, name, by_weight=False):
+    """Indices of the vertices in ``obj``'s vertex group ``name`` with a weight above 0, in index
+    order (or by increasing weight, ties in index order), or None when there is no such group."""
     group = obj.vertex_groups.get(name)
     if group is None:
         return None
     index = group.index
-    return np.array([v.index for v in obj.data.vertices
-                     if any(g.group == index and g.weight > 0 for g in v.groups)], dtype=np.int64)
+    members = [(g.weight, v.index) for v in obj.data.vertices for g in v.groups if g.group == index and g.weight > 0]
+    members.sort(key=lambda m: (m[0], m[1]) if by_weight else m[1])
+    return np.array([i for _, i in members], dtype=np.int64)
 
 
-def set_vertex_group(obj, name, indices):
-    """Create or replace the vertex group ``name`` with ``indices`` at weight 1."""
+def set_vertex_group(obj, name, indices, ordered=False):
+    """Create or replace the vertex group ``name`` with ``indices`` at weight 1, or with weights
+    increasing along ``indices`` (``ordered``) so the order can be read back."""
     group = obj.vertex_groups.get(name)
     if group is not None:
         obj.vertex_groups.remove(group)
     group = obj.vertex_groups.new(name=name)
-    group.add([int(i) for i in indices], 1.0, "REPLACE")
+    if ordered:
+        for rank, i in enumerate(indices, start=1):
+            group.add([int(i)], rank / len(indices), "REPLACE")
+    else:
+        group.add([int(i) for i in indices], 1.0, "REPLACE")
     return group

@@ -4,12 +4,19 @@
 import json
 
 import bpy
+import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from . import common
 
 DEFORM_PREFIX = "OW Deform "
-HANDLES_GROUP, ROI_GROUP = "OW Handles", "OW ROI"
+HANDLES_GROUP, ROI_GROUP, FEATURES_GROUP = "OW Handles", "OW ROI", "OW Features"
+MODES = (
+    ("HANDLES", "Handles", "Move the 'OW Handles' vertices to their targets; the rest follows with its details"),
+    ("MORPH", "Morph to Mesh", "Morph onto another parameterized mesh of any connectivity: 'OW Features' on both "
+                               "meshes say which points correspond, pairing them by increasing weight (ties in "
+                               "vertex order)"),
+)
 TARGET_KINDS = (
     ("SHAPE_KEY", "Shape Key", "The handles go where a shape key of this object puts them"),
     ("OBJECT", "Object", "The handles go to the same vertices of another mesh object with the same vertex count"),
@@ -23,8 +30,6 @@ class DeformRefused(ValueError):
 
 def handle_targets(context, obj, kind, name, handles):
     """Local-space target positions (h, 3) of the handles."""
-    import numpy as np
-
     from ..blender import mesh_bridge
 
     if kind == "SHAPE_KEY":
@@ -56,6 +61,7 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
     bl_label = "Deform"
     bl_options = {"REGISTER", "UNDO"}
 
+    mode: EnumProperty(name="Mode", items=MODES, default="HANDLES", description="What drives the deformation")
     target_kind: EnumProperty(name="Target", items=TARGET_KINDS, default="SHAPE_KEY",
                               description="Where the handle vertices go")
     target_name: StringProperty(name="Target Name", default="",
@@ -75,8 +81,10 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
     def poll(cls, context):
         if not common.poll_selected_meshes(cls, context):
             return False
-        if context.active_object.vertex_groups.get(HANDLES_GROUP) is None:
-            cls.poll_message_set(f"Put the vertices to move in a vertex group named '{HANDLES_GROUP}'")
+        groups = context.active_object.vertex_groups
+        if groups.get(HANDLES_GROUP) is None and groups.get(FEATURES_GROUP) is None:
+            cls.poll_message_set(f"Put the vertices to move in a vertex group named '{HANDLES_GROUP}' "
+                                 f"(or, to morph, the feature points in '{FEATURES_GROUP}')")
             return False
         return True
 
@@ -99,9 +107,11 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         from ..core.deform import HandleDeformer
 
         V, F, _, _ = common.surface_arrays(obj, self.close_holes)
+        if self.mode == "MORPH":
+            return self._morph(context, obj, V, F, wm)
         handles = mesh_bridge.vertex_group_members(obj, HANDLES_GROUP)
         if handles is None or len(handles) == 0:
-            raise DeformRefused(f"the '{HANDLES_GROUP}' vertex group is empty")
+            raise DeformRefused(f"the '{HANDLES_GROUP}' vertex group is {'missing' if handles is None else 'empty'}")
         roi = mesh_bridge.vertex_group_members(obj, ROI_GROUP)
         if roi is not None and len(roi) == 0:
             raise DeformRefused(f"the '{ROI_GROUP}' vertex group is empty (delete it to grow the region from the handles)")
@@ -115,18 +125,63 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
             layers.append(X)
             reports.append(report)
             wm.progress_update(k + 1)
-        keys = obj.data.shape_keys
-        if keys is not None:
-            for block in [b for b in keys.key_blocks if b.name.startswith(DEFORM_PREFIX)]:
-                obj.shape_key_remove(block)
-        for k, X in enumerate(layers, start=1):
-            mesh_bridge.write_shape_key(obj, f"{DEFORM_PREFIX}{k}", X)
-        network = deformer.network.report if deformer.network is not None else None
-        obj.octawave.deformation_json = json.dumps(
-            {"handles": len(handles), "roi": len(deformer.roi), "fixed": len(deformer.fixed),
-             "setup_seconds": deformer.setup_seconds, "network": network, "layers": reports})
+        write_layers(obj, layers, {"mode": "HANDLES", "handles": len(handles), "roi": len(deformer.roi),
+                                   "fixed": len(deformer.fixed), "setup_seconds": deformer.setup_seconds,
+                                   "network": deformer.network.report if deformer.network is not None else None,
+                                   "layers": reports})
         return (f"{self.layers} layers from {len(handles)} handles over {len(deformer.roi)} vertices; "
                 f"last layer {reports[-1]['seconds']:.2f} s")
+
+    def _morph(self, context, obj, V, F, wm):
+        from ..blender import mesh_bridge
+        from ..core.morph import Morpher
+        from .bake import _sphere
+
+        target = bpy.data.objects.get(self.target_name)
+        if target is None or target.type != "MESH" or target == obj:
+            raise DeformRefused(f"'{self.target_name}' is not another mesh object to morph onto")
+        features = mesh_bridge.vertex_group_members(obj, FEATURES_GROUP, by_weight=True)
+        target_features = mesh_bridge.vertex_group_members(target, FEATURES_GROUP, by_weight=True)
+        if features is None or target_features is None:
+            raise DeformRefused(f"both meshes need an '{FEATURES_GROUP}' vertex group")
+        spheres = []
+        for mesh_object in (obj, target):
+            if mesh_object.data.attributes.get(common.SPHERE_ATTRIBUTE) is None:
+                raise DeformRefused(f"parameterize '{mesh_object.name}' first (it has no sphere map)")
+            _, _, V_work, F_work = common.surface_arrays(mesh_object, self.close_holes)
+            spheres.append((V_work, F_work, _sphere(mesh_object, V_work, F_work)))
+        (V_s, F_s, S), (V_t, F_t, S_t) = spheres
+        if len(V_s) != len(V):
+            raise DeformRefused("morphing needs a closed source mesh (no holes to close)")
+        to_local = np.array(obj.matrix_world.inverted() @ target.matrix_world)
+        V_t = V_t @ to_local[:3, :3].T + to_local[:3, 3]
+        morpher = Morpher(V, F, S, V_t, F_t, S_t, features, target_features, units=self.wavelets,
+                          rotation_iterations=min(self.rotation_iterations, 10))
+        wm.progress_update(1)
+        layers, reports = [], []
+        for k in range(1, self.layers + 1):
+            X, report = morpher.layer(k / self.layers)
+            layers.append(X)
+            reports.append(report)
+        write_layers(obj, layers, {"mode": "MORPH", "handles": len(features), "roi": len(V), "fixed": 0,
+                                   "setup_seconds": morpher.setup_seconds, "target": target.name,
+                                   "network": morpher.network.report if morpher.network is not None else None,
+                                   "layers": reports})
+        return (f"{self.layers} layers morphing onto {target.name} from {len(features)} feature pairs; "
+                f"network alignment error {reports[-1]['network_alignment_error']:.3g}")
+
+
+def write_layers(obj, layers, report):
+    """Replace the object's ``OW Deform`` keys with one per layer and store the report."""
+    from ..blender import mesh_bridge
+
+    keys = obj.data.shape_keys
+    if keys is not None:
+        for block in [b for b in keys.key_blocks if b.name.startswith(DEFORM_PREFIX)]:
+            obj.shape_key_remove(block)
+    for k, X in enumerate(layers, start=1):
+        mesh_bridge.write_shape_key(obj, f"{DEFORM_PREFIX}{k}", X)
+    obj.octawave.deformation_json = json.dumps(report)
 
 
 classes = (OCTAWAVE_OT_deform,)

@@ -72,13 +72,16 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
 
         box = layout.box()
         box.label(text="5. Deform", icon="MOD_MESHDEFORM")
-        box.prop(settings, "deform_target_kind")
-        if settings.deform_target_kind == "OBJECT":
+        box.prop(settings, "deform_mode")
+        if settings.deform_mode == "HANDLES":
+            box.prop(settings, "deform_target_kind")
+        if settings.deform_mode == "MORPH" or settings.deform_target_kind == "OBJECT":
             box.prop_search(settings, "deform_target_name", context.scene, "objects", text="Object")
         elif settings.deform_target_kind == "SHAPE_KEY" and obj is not None and obj.type == "MESH" and obj.data.shape_keys:
             box.prop_search(settings, "deform_target_name", obj.data.shape_keys, "key_blocks", text="Shape Key")
         box.prop(settings, "deform_layers")
         op = box.operator("octawave.deform", icon="MOD_SIMPLEDEFORM")
+        op.mode = settings.deform_mode
         op.target_kind = settings.deform_target_kind
         op.target_name = settings.deform_target_name
         op.layers = settings.deform_layers

@@ -7,7 +7,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 from ..operators.bake import IMAGE_SIZES
 from ..operators.common import PARAMETERIZE_METHODS
-from ..operators.deform import TARGET_KINDS as DEFORM_TARGETS
+from ..operators.deform import MODES as DEFORM_MODES, TARGET_KINDS as DEFORM_TARGETS
 from ..operators.sequence import MODES as SEQUENCE_MODES, SOURCES as SEQUENCE_SOURCES
 
 
@@ -110,6 +110,9 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
         name="Self-Contained",
         description="Store connectivity and vertex positions so the stream decodes without this .blend",
         default=False,
+    )
+    deform_mode: EnumProperty(
+        name="Mode", description="What drives the deformation", items=DEFORM_MODES, default="HANDLES",
     )
     deform_target_kind: EnumProperty(
         name="Target", description="Where the 'OW Handles' vertices go", items=DEFORM_TARGETS, default="SHAPE_KEY",

@@ -140,6 +140,40 @@ def speed_rows(args):
              "yes" if training <= 1.0 else "no"]]
 
 
+def morph_rows(args, poses=(3, 5, 9, 12)):
+    """Mode 2: cactus pose 0 onto a 65² remesh of pose k, with 2 % farthest-point feature pairs."""
+    from scipy.spatial import cKDTree
+
+    from addon.core.geometry_image import bake_geometry_image
+    from addon.core.morph import Morpher
+    from addon.core.parameterize import ParameterizationError, parameterize
+    from addon.core.remesh import remesh
+    from addon.core.surface_distance import surface_error
+
+    frames, F = sequence_frames(os.path.join(args.data, "sequences", "cactus"))
+    rest, d = frames[0], bbox_diagonal(frames[0])
+    S, _ = parameterize(rest, F)
+    features = farthest_points(rest, int(round(0.02 * len(rest))))
+    rows = []
+    for k in poses[:1] if args.quick else poses:
+        try:
+            S_k, _ = parameterize(frames[k], F)
+            RV, RF = remesh(bake_geometry_image(frames[k], F, S_k, 65).positions, 65)
+            S_r, _ = parameterize(RV, RF)
+        except ParameterizationError as error:
+            rows.append([k, "—", "—", "—", "—", f"parameterization failed: {error}"])
+            continue
+        partners = cKDTree(RV).query(frames[k][features])[1]
+        for units in (15, 0):
+            started = time.perf_counter()
+            X, report = Morpher(rest, F, S, RV, RF, S_r, features, partners, units=units).layer(1.0)
+            surface = surface_error(X, F, RV, RF, samples=20_000 if args.quick else 100_000)
+            rows.append([k, len(RV), "network" if units else "rotation only",
+                         100 * np.sqrt(np.mean(np.sum((X - frames[k]) ** 2, axis=1))) / d,
+                         surface["rms_over_d"], f"{time.perf_counter() - started:.1f} s"])
+    return rows
+
+
 def run(args):
     rows, wins = network_rows()
     tables = [{"title": f"Wavelet networks, 15 hidden units each, test-grid RMS error (multi-library lowest on "
@@ -147,6 +181,10 @@ def run(args):
                "columns": ["function", "units", "multi-library", "best single family", "its error", "Gaussian RBF",
                            "units per family (Table 2)", "training s", "multi-library lowest"], "rows": rows}]
     tables += ground_truth_tables(args)
+    tables.append({"title": "Mode 2: cactus pose 0 morphed onto a 65² remesh of pose k (105 feature pairs: "
+                            "farthest-point vertices and the remesh vertices nearest their true positions)",
+                   "columns": ["pose", "remesh vertices", "warp", "vertex error vs true pose / d %",
+                               "surface RMS to the remesh / d", "time"], "rows": morph_rows(args)})
     tables.append({"title": "Deformation speed", "columns": ["step", "seconds", "target", "met"],
                    "rows": speed_rows(args)})
     return tables

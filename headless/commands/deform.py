@@ -14,11 +14,15 @@ def add_parser(sub):
     parser = sub.add_parser("deform", help="move handle vertices to a target's and write the layers in between",
                             description="The handles (0-based vertex indices, whitespace or comma separated) go to "
                                         "the same vertices of TARGET, which must have MESH's vertex count; the "
-                                        "wavelet network and Laplacian editing fill in every other vertex. Layers "
+                                        "wavelet network and Laplacian editing fill in every other vertex. With "
+                                        "--target-handles, MESH morphs onto TARGET's surface instead. Layers "
                                         "t = 1/K … 1 are written as OBJ files (input vertex order) or a .blend.")
     parser.add_argument("mesh", metavar="MESH")
     parser.add_argument("--target", required=True, metavar="TARGET", help="mesh file with the handles' targets")
-    parser.add_argument("--handles", required=True, metavar="IDS.txt", help="handle vertex indices")
+    parser.add_argument("--handles", required=True, metavar="IDS.txt", help="handle (or feature) vertex indices")
+    parser.add_argument("--target-handles", metavar="IDS.txt",
+                        help="morph mode: the TARGET's feature vertices, in the order of --handles; TARGET may then "
+                             "have any connectivity (both meshes are parameterized)")
     parser.add_argument("--roi", metavar="IDS.txt", help="region-of-interest vertex indices (default: grown from the handles)")
     parser.add_argument("--roi-radius", type=float, default=0.25,
                         help="without --roi: edge-path radius around the handles / bounding-box diagonal (default 0.25)")
@@ -54,7 +58,8 @@ def run(args):
 
     from addon.blender import mesh_bridge
     from addon.core.mesh_files import write_obj
-    from addon.operators.deform import HANDLES_GROUP, ROI_GROUP
+    from addon.operators.deform import FEATURES_GROUP, HANDLES_GROUP, ROI_GROUP
+    from addon.operators.parameterize import SPHERE_ATTRIBUTE
 
     if args.layers < 1 or args.wavelets < 0 or args.rotation_iterations < 0:
         raise Refused("--layers must be at least 1, --wavelets and --rotation-iterations at least 0")
@@ -71,16 +76,28 @@ def run(args):
     with scene.quiet_stdout():
         scene._import(args.target, os.path.splitext(args.target)[1].lower())
     (target,) = _single([o for o in bpy.data.objects if o not in before and o.type == "MESH"], args.target)
-    if len(target.data.vertices) != n:
+    morph = args.target_handles is not None
+    if not morph and len(target.data.vertices) != n:
         raise Refused(f"{os.path.basename(args.target)} has {len(target.data.vertices)} vertices, {os.path.basename(args.mesh)} "
-                      f"{n}: the target must list the same vertices (morphing onto other connectivity is not "
-                      "available in this harness)")
-    mesh_bridge.set_vertex_group(obj, HANDLES_GROUP, handles)
+                      f"{n}: the target must list the same vertices, or give --target-handles to morph onto it")
+    if morph:
+        target_handles = read_indices(args.target_handles, len(target.data.vertices), "target features")
+        if len(target_handles) != len(handles):
+            raise Refused(f"--handles lists {len(handles)} vertices and --target-handles {len(target_handles)}: "
+                          "feature pairs need the same count")
+        mesh_bridge.set_vertex_group(obj, FEATURES_GROUP, handles, ordered=True)
+        mesh_bridge.set_vertex_group(target, FEATURES_GROUP, target_handles, ordered=True)
+        for mesh_object in (target, obj):
+            if mesh_bridge.read_point_vectors(mesh_object.data, SPHERE_ATTRIBUTE) is None:
+                scene.select([mesh_object])
+                scene.run_operator("parameterize", close_holes=args.close_holes, add_shape_key=False)
+    else:
+        mesh_bridge.set_vertex_group(obj, HANDLES_GROUP, handles)
     if roi is not None:
         mesh_bridge.set_vertex_group(obj, ROI_GROUP, roi)
     scene.select([obj])
-    scene.run_operator("deform", target_kind="OBJECT", target_name=target.name, layers=args.layers,
-                       wavelets=args.wavelets, rotation_iterations=args.rotation_iterations,
+    scene.run_operator("deform", mode="MORPH" if morph else "HANDLES", target_kind="OBJECT", target_name=target.name,
+                       layers=args.layers, wavelets=args.wavelets, rotation_iterations=args.rotation_iterations,
                        roi_radius=min(max(args.roi_radius, 0.001), 1.0), close_holes=args.close_holes)
     report = stored_report(obj, "deformation")
     blocks = [b for b in obj.data.shape_keys.key_blocks if b.name.startswith("OW Deform ")]
@@ -99,8 +116,9 @@ def run(args):
         print(f"  network: {network['units']} units ({families}), training rms {network['rms']:.3g}, "
               f"{network['iterations']} LM iterations, {network['seconds']:.2f} s")
     for k, layer in enumerate(report["layers"], start=1):
-        print(f"  layer {k} (t = {layer['t']:.3f}): {layer['seconds']:.2f} s, feature alignment error "
-              f"{layer['feature_alignment_error']:.3g}, fixed distortion {layer['fixed_distortion']:.3g}")
+        extra = (f"fixed distortion {layer['fixed_distortion']:.3g}, {layer['seconds']:.2f} s" if "seconds" in layer
+                 else f"network alignment error {layer['network_alignment_error']:.3g}")
+        print(f"  layer {k} (t = {layer['t']:.3f}): feature alignment error {layer['feature_alignment_error']:.3g}, {extra}")
     print(f"-> {args.out}")
     return dict(report, command="deform", mesh=args.mesh, target=args.target, out=args.out)
 

@@ -109,3 +109,43 @@ def test_poll_and_an_empty_group(scene):
     with pytest.raises(RuntimeError, match="group is empty"):
         bpy.ops.octawave.deform(target_kind="EVALUATED")
     assert fingerprint() == before
+
+
+def test_morph_mode_onto_a_remeshed_target(scene):
+    from scipy.spatial import cKDTree
+
+    from addon.core.geometry_image import bake_geometry_image
+    from addon.core.remesh import remesh
+
+    V, F = shapes.icosphere(3)
+    source = mesh_object(V, F, "Source")
+    bpy.ops.octawave.parameterize(add_shape_key=False)
+    stretched = V * [1.0, 1.0, 1.5]
+    RV, RF = remesh(bake_geometry_image(stretched, F, V, 33).positions, 33)
+    target = mesh_object(RV, RF, "Target")
+    bpy.ops.octawave.parameterize(add_shape_key=False)
+    features = np.arange(0, len(V), 5)
+    partners = cKDTree(RV).query(stretched[features])[1]
+    order = np.random.default_rng(0).permutation(len(features))  # pairs follow the weights, not the indices
+    mesh_bridge.set_vertex_group(source, "OW Features", features[order], ordered=True)
+    mesh_bridge.set_vertex_group(target, "OW Features", partners[order], ordered=True)
+    bpy.context.view_layer.objects.active = source
+    source.select_set(True)
+    assert bpy.ops.octawave.deform(mode="MORPH", target_name="Target", layers=2) == {"FINISHED"}
+    X = mesh_bridge.shape_key_positions(source.data.shape_keys.key_blocks["OW Deform 2"])
+    np.testing.assert_allclose(X[features], RV[partners], atol=1e-4)
+    assert np.sqrt(np.mean(np.sum((X - stretched) ** 2, axis=1))) < 0.06
+    assert stored_report(source, "deformation")["mode"] == "MORPH"
+
+
+def test_morph_needs_parameterized_meshes(scene):
+    V, F = shapes.icosphere(2)
+    source = mesh_object(V, F, "Source")
+    mesh_bridge.set_vertex_group(source, "OW Features", [0, 1, 2])
+    target = mesh_object(V * 2, F, "Target")
+    mesh_bridge.set_vertex_group(target, "OW Features", [0, 1, 2])
+    bpy.context.view_layer.objects.active = source
+    before = fingerprint()
+    with pytest.raises(RuntimeError, match="parameterize 'Source' first"):
+        bpy.ops.octawave.deform(mode="MORPH", target_name="Target")
+    assert fingerprint() == before

@@ -99,3 +99,35 @@ def test_handle_deformer_refuses_bad_handles(sphere):
         HandleDeformer(V, F, [1, 2], np.zeros((3, 3)))
     with pytest.raises(ValueError, match="distinct vertices"):
         HandleDeformer(V, F, [1, 1], np.zeros((2, 3)))
+
+
+def test_morph_onto_a_remesh_of_a_stretched_sphere():
+    """Source: an icosphere. Target: a 33² geometry-image remesh of the same sphere stretched
+    along z (other connectivity). Features: vertices and their stretched positions."""
+    from scipy.spatial import cKDTree
+
+    from addon.core.geometry_image import bake_geometry_image
+    from addon.core.morph import Morpher
+    from addon.core.remesh import remesh
+
+    V, F = icosphere(3)
+    S = V / np.linalg.norm(V, axis=1, keepdims=True)
+    stretched = V * [1.0, 1.0, 1.5]
+    RV, RF = remesh(bake_geometry_image(stretched, F, S, 33).positions, 33)
+    S_target = RV / np.linalg.norm(RV, axis=1)[:, None]  # a stretched sphere's radial map is bijective
+    features = np.arange(0, len(V), 5)
+    partners = cKDTree(RV).query(stretched[features])[1]  # up to 0.095 off: the remesh is coarse
+    morpher = Morpher(V, F, S, RV, RF, S_target, features, partners, units=5)
+    X, report = morpher.layer(1.0)
+    np.testing.assert_allclose(X[features], RV[partners], atol=1e-9)
+    assert report["feature_alignment_error"] < 1e-8
+
+    def rms(Y):
+        return np.sqrt(np.mean(np.sum((Y - stretched) ** 2, axis=1)))
+
+    rotation_only = Morpher(V, F, S, RV, RF, S_target, features, partners, units=0).layer(1.0)[0]
+    assert rms(X) < 0.05 and rms(X) < 0.5 * rms(rotation_only)  # the network learns the warp
+    start, _ = morpher.layer(0.0)
+    np.testing.assert_allclose(start, V)
+    with pytest.raises(ValueError, match="at least 3 feature pairs"):
+        Morpher(V, F, S, RV, RF, S_target, features[:2], partners[:2])

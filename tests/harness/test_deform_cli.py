@@ -41,3 +41,35 @@ def test_deform_harness_refuses_bad_handle_files(tmp_path, data):
     result = harness("deform", mesh, "--target", data("meshes", "bunny.obj"), "--handles", str(tmp_path / "h.txt"),
                      "-o", str(tmp_path / "o"))
     assert result.returncode == 2 and "same vertices" in result.stderr
+
+
+def test_deform_harness_morphs_onto_other_connectivity(tmp_path, data):
+    """Mode 2: cactus pose 0 onto a 65² remesh of pose 5 (other connectivity)."""
+    from scipy.spatial import cKDTree
+
+    from addon.core.geometry_image import bake_geometry_image
+    from addon.core.mesh_files import write_obj
+    from addon.core.parameterize import parameterize
+    from addon.core.remesh import remesh
+    from addon.core.wavelet_network import farthest_points
+    from tests.blender.readers import read_ply
+
+    rest, faces = read_ply(data("sequences", "cactus", "cactus0.ply"))
+    pose = read_ply(data("sequences", "cactus", "cactus5.ply"))[0]
+    RV, RF = remesh(bake_geometry_image(pose, faces, parameterize(pose, faces)[0], 65).positions, 65)
+    write_obj(str(tmp_path / "remesh.obj"), RV, RF)
+    features = farthest_points(rest, 105)
+    (tmp_path / "f.txt").write_text(" ".join(map(str, features)))
+    (tmp_path / "t.txt").write_text(" ".join(map(str, cKDTree(RV).query(pose[features])[1])))
+    result = harness("deform", data("sequences", "cactus", "cactus0.ply"), "--target", str(tmp_path / "remesh.obj"),
+                     "--handles", str(tmp_path / "f.txt"), "--target-handles", str(tmp_path / "t.txt"),
+                     "--layers", "1", "-o", str(tmp_path / "out"))
+    assert result.returncode == 0, result.stderr
+    X = read_obj_arrays(str(tmp_path / "out" / "deform_0001.obj"))[0]
+    d = np.linalg.norm(np.ptp(rest, axis=0))
+    assert np.sqrt(np.mean(np.sum((X - pose) ** 2, axis=1))) / d < 0.02  # measured 1.2 %
+    (tmp_path / "t.txt").write_text("1 2 3")
+    result = harness("deform", data("sequences", "cactus", "cactus0.ply"), "--target", str(tmp_path / "remesh.obj"),
+                     "--handles", str(tmp_path / "f.txt"), "--target-handles", str(tmp_path / "t.txt"),
+                     "-o", str(tmp_path / "out"))
+    assert result.returncode == 2 and "feature pairs need the same count" in result.stderr
