@@ -59,7 +59,7 @@ class HandleDeformer:
         self.fixed = np.setdiff1d(np.arange(n), self.roi)
         self.editor = LaplacianEditor(self.V, F, np.concatenate([self.handles, self.fixed]))
         self.iterations = rotation_iterations
-        self.network = None
+        self.network, self.start, self.start_energies = None, "identity", None
         displacement = self.targets - self.V[self.handles]
         if units:
             train = (farthest_points(self.V[self.handles], MAX_TRAINING_POINTS)
@@ -67,20 +67,32 @@ class HandleDeformer:
             self.network = fit_network(self.V[self.handles][train], displacement[train], units=units, families=families,
                                        holdout=0.25)
             self.prediction = self.network(self.V[self.roi])
+            # Keep the network's start only where it leads to a lower editing energy than the
+            # identity start (decided once, on the last layer): with few scattered handles the
+            # network can predict the motion between them worse than no guess at all.
+            last = np.concatenate([self.targets, self.V[self.fixed]])
+            self.start = "network"
+            guided = self.editor.energy(self.editor.solve(last, self._guide(1.0, last), self.iterations))
+            plain = self.editor.energy(self.editor.solve(last, None, self.iterations))
+            self.start = "network" if guided <= plain else "identity"
+            self.start_energies = {"network": guided, "identity": plain}
         self.setup_seconds = time.perf_counter() - started
+
+    def _guide(self, t, constrained_targets):
+        """The network's prediction at ``t``, bent to meet every constraint exactly (None: no guide)."""
+        if self.network is None or self.start != "network":
+            return None
+        guide = self.V.copy()
+        guide[self.roi] += t * self.prediction
+        return guide + self.editor.interpolate(constrained_targets - guide[self.editor.constrained])
 
     def layer(self, t):
         """Positions (n, 3) of the layer at ``t`` in [0, 1], and its report."""
         started = time.perf_counter()
         handle_targets = self.V[self.handles] + t * (self.targets - self.V[self.handles])
-        guide = None
         constrained_targets = np.concatenate([handle_targets, self.V[self.fixed]])
-        if self.network is not None:  # the prediction, bent to meet every constraint exactly
-            guide = self.V.copy()
-            guide[self.roi] += t * self.prediction
-            guide += self.editor.interpolate(constrained_targets - guide[self.editor.constrained])
-        X = self.editor.solve(constrained_targets, guide, self.iterations)
-        report = {"t": t, "seconds": time.perf_counter() - started,
+        X = self.editor.solve(constrained_targets, self._guide(t, constrained_targets), self.iterations)
+        report = {"t": t, "seconds": time.perf_counter() - started, "start": self.start,
                   "feature_alignment_error": float(np.linalg.norm(X[self.handles] - handle_targets, axis=1).sum()),
                   "fixed_distortion": float(np.linalg.norm(X[self.fixed] - self.V[self.fixed], axis=1).max(initial=0.0))}
         if self.network is not None:

@@ -83,7 +83,7 @@ class LaplacianEditor:
             raise ValueError("a vertex is constrained twice")
         self.free = np.setdiff1d(np.arange(n), self.constrained)
         L, M = cotangent_laplacian(self.V, F)
-        self.L = L
+        self.L, self.M = L, M
         K = (L @ sp.diags(1.0 / M) @ L).tocsc()
         self.K_fc = K[self.free][:, self.constrained]
         self.solve_free = spla.factorized(K[self.free][:, self.free].tocsc()) if len(self.free) else None
@@ -92,6 +92,12 @@ class LaplacianEditor:
         pairs = np.stack([coo.row, coo.col], axis=1)
         self.edges = np.concatenate([pairs, pairs[:, ::-1]])
         self.edge_weights = np.abs(np.concatenate([coo.data, coo.data]))  # |cot| keeps obtuse pairs from flipping
+
+    def energy(self, X):
+        """``Σ A_i ‖(M⁻¹LX)_i − R_i δ_i‖²`` with each ``R_i`` fitted to ``X``: lower is a better solve."""
+        R = fit_rotations(self.V, X, self.edges, self.edge_weights, len(self.V))
+        residual = (self.L @ X) / self.M[:, None] - np.einsum("nij,nj->ni", R, self.delta)
+        return float(np.sum(self.M[:, None] * residual ** 2))
 
     def interpolate(self, values):
         """The biharmonic field (n, 3) that takes ``values`` (c, 3) at the constrained vertices."""

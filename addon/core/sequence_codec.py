@@ -21,7 +21,7 @@ quantized positions, so encoder and decoder predict from identical layers.
 """
 
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

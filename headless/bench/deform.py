@@ -89,7 +89,7 @@ def ground_truth_tables(args):
     tables, summary = [], []
     for fraction in HANDLE_FRACTIONS:
         handles = farthest_points(rest, int(round(fraction * len(rest))))
-        rows, ratios = [], {"network": [], "identity": []}
+        rows = []
         for k in poses:
             errors = {}
             for label, units in (("network", 15), ("identity", 0)):
@@ -97,20 +97,20 @@ def ground_truth_tables(args):
                                           rotation_iterations=ROTATION_ITERATIONS)
                 X, _ = deformer.layer(1.0)
                 errors[label] = 100 * np.sqrt(np.mean(np.sum((X - frames[k]) ** 2, axis=1))) / d
+                if units:
+                    start = deformer.start
             blender = blender_laplacian_deform(rest, F, handles, frames[k][handles])
             errors["blender"] = 100 * np.sqrt(np.mean(np.sum((blender - frames[k]) ** 2, axis=1))) / d
-            for label in ratios:
-                ratios[label].append(errors[label] / errors["blender"])
-            rows.append([k, errors["network"], errors["identity"], errors["blender"],
+            rows.append([k, errors["network"], start, errors["identity"], errors["blender"],
                          "yes" if errors["network"] < errors["blender"] else "no"])
         tables.append({"title": f"Cactus poses, {len(handles)} handles ({100 * fraction:g} % of the vertices, "
                                 f"farthest-point), RMS vertex error / d in %",
-                       "columns": ["pose", "ours (network guide)", "ours (identity start)", "Blender Laplacian Deform",
-                                   "ours lower"], "rows": rows})
-        blender_median = float(np.median([r[3] for r in rows]))
-        for column, label in ((1, "network"), (2, "identity")):
+                       "columns": ["pose", "ours (default)", "start chosen", "ours (no network)",
+                                   "Blender Laplacian Deform", "ours lower"], "rows": rows})
+        blender_median = float(np.median([r[4] for r in rows]))
+        for column, label in ((1, "default: network, start by energy"), (3, "no network")):
             median = float(np.median([r[column] for r in rows]))
-            wins = float(np.mean([r[column] < r[3] for r in rows]))
+            wins = float(np.mean([r[column] < r[4] for r in rows]))
             summary.append([f"{100 * fraction:g} %", f"ours ({label})", median, blender_median, median / blender_median,
                             100 * wins, "yes" if wins >= 0.8 and median <= 0.8 * blender_median else "no"])
     tables.append({"title": f"Ground-truth goal: lower than Blender on ≥ 80 % of poses and median ≤ 0.8× "

@@ -87,6 +87,8 @@ def test_handle_layers_move_from_rest_to_target_and_keep_the_fixed_region(sphere
     np.testing.assert_allclose(end[top], targets, atol=1e-9)
     np.testing.assert_array_equal(end[deformer.fixed], V[deformer.fixed])
     assert report["feature_alignment_error"] < 1e-8 and report["fixed_distortion"] == 0
+    energies = deformer.start_energies  # the start kept is the one with the lower editing energy
+    assert energies[deformer.start] == min(energies.values()) and report["start"] == deformer.start
     half, _ = deformer.layer(0.5)
     np.testing.assert_allclose(half[top], V[top] + 0.5 * (targets - V[top]), atol=1e-9)
 
