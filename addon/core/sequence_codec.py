@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import compress, mesh_chunk, owv_stream, varint, wavelet_codec
+from . import compress, mesh_chunk, owv_stream, rice, varint, wavelet_codec
 from .bake import readback_matrix_uv
 from .metrics import bbox_diagonal
 from .octahedral import check_image_size
@@ -107,22 +107,32 @@ def is_sequence_stream(data):
 
 # --- ints ↔ bytes --------------------------------------------------------------------------
 
+_RICE = 0x10  # kind byte of a Rice-coded block; 1, 2, 4 are LZMA blocks of that integer width
+
+
 def _pack_ints(values):
-    """Signed ints (k,) → width byte, u32 length, raw LZMA2 of the narrowest little-endian array."""
+    """Signed ints (k,) → kind byte, u32 length, then either raw LZMA2 of the narrowest
+    little-endian array or a Rice code of the zigzagged values, whichever is smaller."""
     values = np.asarray(values, dtype=np.int64)
     peak = int(np.abs(values).max()) if values.size else 0
     width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
     if peak >= 2 ** 31:
         raise ValueError("a quantized value does not fit 32 bits; the quantizer step is far too small")
     packed = varint.pack(values.astype(f"<i{width}").tobytes())
+    zigzagged = varint.zigzag(values)
+    k, bits = rice.best_k(zigzagged)
+    if (bits + len(values) * k) // 8 + 16 < len(packed):  # an upper bound of the Rice block's size
+        width, packed = _RICE, rice.encode(zigzagged, k)
     return struct.pack("<BI", width, len(packed)) + packed
 
 
 def _unpack_ints(reader, count):
     (width,) = reader.unpack("<B")
-    if width not in (1, 2, 4):
-        raise OwvError(f"{reader.what} chunk has an integer width of {width}")
+    if width not in (1, 2, 4, _RICE):
+        raise OwvError(f"{reader.what} chunk has an integer block of unknown kind {width}")
     try:
+        if width == _RICE:
+            return varint.unzigzag(rice.decode(reader.blob(), count))
         raw = varint.unpack(reader.blob(), width * count)
     except ValueError as error:
         raise OwvError(f"{reader.what} chunk: {error}") from None

@@ -170,3 +170,14 @@ def test_a_forged_header_is_refused_before_allocating(sphere, encoder):
     forged = owv_stream.header_bytes() + owv_stream.chunk("SEQH", sc._header_payload(header))
     with pytest.raises(OwvError, match="vertices"):
         sc.decode_sequence(forged)
+
+
+@pytest.mark.parametrize("values, kind", [
+    (np.random.default_rng(5).laplace(0, 1.5, 4000).round(), sc._RICE),  # noise-like residuals
+    (np.zeros(4000), 1),  # runs: LZMA wins
+    (np.repeat([3, -700, 12], 500), 2),
+])
+def test_integer_blocks_pick_the_smaller_coder_and_round_trip(values, kind):
+    block = sc._pack_ints(values.astype(np.int64))
+    assert block[0] == kind
+    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values)), values)

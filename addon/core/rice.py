@@ -1,0 +1,51 @@
+"""Vectorized Rice codes for small unsigned integers, with the unary and remainder parts in
+separate bit streams so both directions run without a loop over symbols.
+
+A value ``u`` with parameter ``k`` is ``u >> k`` zeros then a one in the unary stream, and
+its low ``k`` bits (most significant first) in the remainder stream. Near-optimal for
+geometric-like distributions such as quantized prediction residuals.
+"""
+
+import struct
+
+import numpy as np
+
+MAX_K = 16
+
+
+def best_k(u):
+    """The ``k`` in 0..MAX_K that codes ``u`` (uint) in the fewest bits, and that bit count."""
+    u = np.asarray(u, dtype=np.uint64)
+    costs = [int(np.sum(u >> np.uint64(k))) + len(u) * (1 + k) for k in range(MAX_K + 1)]
+    k = int(np.argmin(costs))
+    return k, costs[k]
+
+
+def encode(u, k):
+    """``u`` (n,) unsigned → ``u8 k, u32 unary bits`` + packed unary stream + packed remainders."""
+    u = np.asarray(u, dtype=np.uint64)
+    quotient = (u >> np.uint64(k)).astype(np.int64)
+    ends = np.cumsum(quotient + 1) - 1
+    unary = np.zeros(int(ends[-1]) + 1 if len(u) else 0, dtype=np.uint8)
+    unary[ends] = 1
+    shifts = np.arange(k - 1, -1, -1, dtype=np.uint64)
+    remainder = ((u[:, None] >> shifts[None, :]) & np.uint64(1)).astype(np.uint8).ravel()
+    return struct.pack("<BI", k, len(unary)) + np.packbits(unary).tobytes() + np.packbits(remainder).tobytes()
+
+
+def decode(data, count):
+    """Exactly ``count`` values from :func:`encode`'s bytes; ValueError when they do not fit."""
+    if len(data) < 5:
+        raise ValueError("Rice stream is too short")
+    k, bits = struct.unpack_from("<BI", data)
+    unary_bytes, remainder_bytes = (bits + 7) // 8, (count * k + 7) // 8
+    if k > MAX_K or len(data) != 5 + unary_bytes + remainder_bytes:
+        raise ValueError(f"Rice stream of {len(data)} bytes does not hold {count} values with k = {k}")
+    unary = np.unpackbits(np.frombuffer(data, dtype=np.uint8, count=unary_bytes, offset=5))[:bits]
+    ends = np.flatnonzero(unary)
+    if len(ends) != count or (count and ends[-1] != bits - 1):
+        raise ValueError(f"Rice stream holds {len(ends)} values, expected {count}")
+    quotient = np.diff(ends, prepend=-1) - 1
+    remainder = np.unpackbits(np.frombuffer(data, dtype=np.uint8, offset=5 + unary_bytes))[:count * k]
+    low = remainder.reshape(count, k).astype(np.uint64) << np.arange(k - 1, -1, -1, dtype=np.uint64)
+    return (quotient.astype(np.uint64) << np.uint64(k)) | low.sum(axis=1, dtype=np.uint64)

@@ -1,0 +1,41 @@
+"""Rice codes: exact round trips, the chosen parameter, and hostile bytes."""
+
+import numpy as np
+import pytest
+
+from addon.core import rice
+
+
+@pytest.mark.parametrize("scale", [0.3, 3.0, 300.0])
+def test_round_trip_of_geometric_values(scale):
+    u = np.random.default_rng(0).geometric(1 / (1 + scale), size=5000).astype(np.uint64) - np.uint64(1)
+    k, bits = rice.best_k(u)
+    data = rice.encode(u, k)
+    np.testing.assert_array_equal(rice.decode(data, len(u)), u)
+    assert len(data) == 5 + (bits - len(u) * k + 7) // 8 + (len(u) * k + 7) // 8
+
+
+def test_hand_checked_bits():
+    # k = 1: 0 → "1"|"0", 3 → "01"|"1", 2 → "01"|"0": unary 1 01 01 = 10101, remainders 010
+    data = rice.encode(np.array([0, 3, 2], dtype=np.uint64), 1)
+    assert data[5] == 0b10101000 and data[6] == 0b01000000
+    assert rice.best_k(np.zeros(10, dtype=np.uint64)) == (0, 10)
+
+
+def test_empty_and_bad_streams():
+    assert len(rice.decode(rice.encode(np.zeros(0, dtype=np.uint64), 2), 0)) == 0
+    data = rice.encode(np.arange(20, dtype=np.uint64), 2)
+    with pytest.raises(ValueError):
+        rice.decode(data, 21)
+    with pytest.raises(ValueError):
+        rice.decode(data[:-1], 20)
+    with pytest.raises(ValueError):
+        rice.decode(b"\x11" + data[1:], 20)  # k beyond the limit
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        mutated = bytearray(data)
+        mutated[rng.integers(0, len(data))] ^= 1 << int(rng.integers(0, 8))
+        try:
+            assert len(rice.decode(bytes(mutated), 20)) == 20
+        except ValueError:
+            pass
