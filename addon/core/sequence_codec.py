@@ -121,7 +121,7 @@ def _pack_ints(values):
     packed = varint.pack(values.astype(f"<i{width}").tobytes())
     zigzagged = varint.zigzag(values)
     k, bits = rice.best_k(zigzagged)
-    if (bits + len(values) * k) // 8 + 16 < len(packed):  # an upper bound of the Rice block's size
+    if bits // 8 + 7 < len(packed):  # 5 header bytes and up to 2 bytes of padding bound the Rice block
         width, packed = _RICE, rice.encode(zigzagged, k)
     return struct.pack("<BI", width, len(packed)) + packed
 
