@@ -70,7 +70,23 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.O
             return (f"{size}² geometry image, round trip {result.report['psnr']:.1f} dB psnr, "
                     f"bake {1000 * result.report['bake_seconds']:.0f} ms")
 
-        return common.run_per_object(self, context, work, (ValueError, BakeError))
+        result = common.run_per_object(self, context, work, (ValueError, BakeError))
+        if "FINISHED" in result:
+            show_in_image_editor(context, bpy.data.images.get(image_name(context.active_object) + " Preview")
+                                 or bpy.data.images.get(image_name(context.active_object)))
+        return result
+
+
+def show_in_image_editor(context, image):
+    """Show ``image`` in the screen's first Image Editor, if the window has one (not in background)."""
+    screen = getattr(context.window, "screen", None) if context.window is not None else None
+    if image is None or screen is None:
+        return False
+    for area in screen.areas:
+        if area.type == "IMAGE_EDITOR":
+            area.spaces.active.image = image
+            return True
+    return False
 
 
 def _sphere(obj, V_work, F_work):

@@ -228,5 +228,47 @@ def import_sequence(context, name, data):
     return obj, len(decoded.frames)
 
 
-classes = (OCTAWAVE_OT_compress_sequence,)
+
+
+class OCTAWAVE_OT_play_sequence(bpy.types.Operator):
+    """Set the timeline to the active object's OW Frame layers and play them"""
+
+    bl_idname = "octawave.play_sequence"
+    bl_label = "Play Sequence"
+    bl_options = {"REGISTER"}
+
+    @staticmethod
+    def keyed_object(context):
+        """The active object, or the copy its last sequence compression wrote, if that has OW Frame keys."""
+        obj = context.active_object
+        if obj is None or obj.type != "MESH":
+            return None
+        if obj.octawave.sequence_json:
+            obj = bpy.data.objects.get(json.loads(obj.octawave.sequence_json).get("object", ""), obj)
+        keys = obj.data.shape_keys
+        if keys is None or keys.animation_data is None or keys.animation_data.action is None:
+            return None
+        return obj if any(b.name.startswith(FRAME_PREFIX) for b in keys.key_blocks) else None
+
+    @classmethod
+    def poll(cls, context):
+        if cls.keyed_object(context) is None:
+            cls.poll_message_set("The active object has no keyed OW Frame shape keys (run Compress Sequence first)")
+            return False
+        return True
+
+    def execute(self, context):
+        obj = self.keyed_object(context)
+        frames = [point.co[0] for fcurve in _fcurves(obj.data.shape_keys.animation_data.action)
+                  for point in fcurve.keyframe_points]
+        scene = context.scene
+        scene.frame_start, scene.frame_end = int(min(frames)), int(max(frames))
+        scene.frame_set(scene.frame_start)
+        if context.window is not None and not context.screen.is_animation_playing:
+            bpy.ops.screen.animation_play()
+        self.report({"INFO"}, f"frames {scene.frame_start}..{scene.frame_end}")
+        return {"FINISHED"}
+
+
+classes = (OCTAWAVE_OT_compress_sequence, OCTAWAVE_OT_play_sequence)
 register, unregister = bpy.utils.register_classes_factory(classes)

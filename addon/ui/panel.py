@@ -17,6 +17,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         settings = context.scene.octawave
         obj = context.active_object
 
+        layout.prop(settings, "preset")
         box = layout.box()
         box.label(text="1. Validate", icon="CHECKMARK")
         box.prop(settings, "close_holes")
@@ -108,6 +109,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         if report is not None:
             box.label(text=f"{report['layers_count']} layers: {report['bytes']:,} B, {report['bpvf']:.2f} bpvf")
             box.label(text=f"psnr {report['psnr']:.1f} dB, KG error {report['kg_error']:.3f} %")
+        box.operator("octawave.play_sequence", icon="PLAY")
 
 def draw_validation(layout, report):
     """Show the figures of a validation report under its button."""

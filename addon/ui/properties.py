@@ -61,9 +61,31 @@ def validation_report(obj):
     return stored_report(obj, "validation")
 
 
+PRESETS = (
+    ("PREVIEW", "Preview", "Small images and few layers: quick to compute, coarse"),
+    ("BALANCED", "Balanced", "257² images, 2/5/10/20 % layers, 60 dB sequences"),
+    ("HIGH", "High Fidelity", "513² images, 5/10/20/50 % layers, 70 dB sequences"),
+)
+PRESET_VALUES = {
+    "PREVIEW": {"image_size": "129", "compress_keep": "2,5,10", "sequence_psnr": 50.0},
+    "BALANCED": {"image_size": "257", "compress_keep": "2,5,10,20", "sequence_psnr": 60.0},
+    "HIGH": {"image_size": "513", "compress_keep": "5,10,20,50", "sequence_psnr": 70.0},
+}
+
+
+def apply_preset(settings, context):
+    """``update`` of the preset: set the image size, layers and sequence quality it stands for."""
+    for name, value in PRESET_VALUES[settings.preset].items():
+        setattr(settings, name, value)
+
+
 class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
     """Scene-wide settings that the panel passes to the operators."""
 
+    preset: EnumProperty(
+        name="Preset", description="Set the image size, compression layers and sequence quality together",
+        items=PRESETS, default="BALANCED", update=apply_preset,
+    )
     close_holes: BoolProperty(
         name="Close Holes",
         description=(

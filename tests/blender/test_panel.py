@@ -46,9 +46,20 @@ def test_panel_draw_runs_every_step_with_reports(scene):
     assert any("flipped triangles" in t for t in labels)
     operators = [args[0] for name, args, kw in log if name == "operator"]
     assert operators == ["octawave.validate", "octawave.parameterize", "octawave.bake_geometry_image",
-                         "octawave.compress", "octawave.deform", "octawave.compress_sequence"]
+                         "octawave.compress", "octawave.deform", "octawave.compress_sequence",
+                         "octawave.play_sequence"]
     assert any(t.startswith("20%:") for t in labels)
     assert any("round trip" in t for t in labels)
     assert any(t.startswith("Network:") for t in labels) and any("2 layers, 3 handles" in t for t in labels)
     assert any("bpvf" in t for t in labels) and any("KG error" in t for t in labels)
     assert obj.name in bpy.data.objects
+
+
+def test_presets_set_the_settings_they_name(scene):
+    from addon.ui.properties import PRESET_VALUES
+
+    settings = bpy.context.scene.octawave
+    for preset, values in PRESET_VALUES.items():
+        settings.preset = preset
+        for name, value in values.items():
+            assert getattr(settings, name) == value, (preset, name)

@@ -146,3 +146,13 @@ def test_import_recreates_the_keyed_object(cow, tmp_path):
                                                     decoded.header.frame_start + LAYERS - 1)
     for k in range(LAYERS):
         np.testing.assert_allclose(evaluated_positions(imported, scene.frame_start + k), decoded.frames[k], atol=1e-5)
+
+
+def test_play_sequence_sets_the_timeline_to_the_layers(cow):
+    assert not bpy.ops.octawave.play_sequence.poll()
+    bpy.ops.octawave.compress_sequence(target_psnr=50.0)
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 100, 300
+    assert bpy.ops.octawave.play_sequence.poll()  # the source finds the copy it wrote
+    assert bpy.ops.octawave.play_sequence() == {"FINISHED"}
+    assert (scene.frame_start, scene.frame_end) == (1, LAYERS)
