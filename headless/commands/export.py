@@ -28,6 +28,8 @@ def run(args):
     suffixes = (".glb", ".gltf") if args.gltf else (".abc",) if args.abc else (".blend",)
     if not path.lower().endswith(suffixes):
         raise Refused(f"{os.path.basename(path)} must end in {' or '.join(suffixes)}")
+    if args.abc and not bpy.app.build_options.alembic:
+        raise Refused(f"this Blender ({bpy.app.version_string}) was built without Alembic support")
     scene.empty_scene()
     scene.run_operator("import_owv", filepath=os.path.abspath(args.stream))
     obj = bpy.context.active_object

@@ -84,6 +84,9 @@ def test_alembic_export_plays_back_every_layer(cow_stream, tmp_path):
     stream, report, source, _ = cow_stream
     abc = tmp_path / "cow.abc"
     result = harness("export", str(stream), "--abc", str(abc))
+    if not bpy.app.build_options.alembic:  # Debian's Blender package is built without it
+        assert result.returncode == 2 and "built without Alembic support" in result.stderr
+        return
     assert result.returncode == 0, result.stderr
     bpy.ops.wm.read_homefile(use_empty=True)
     bpy.ops.wm.alembic_import(filepath=str(abc))
