@@ -112,3 +112,21 @@ def run_per_object(operator, context, work, refusals):
     finally:
         progress.end()
     return {"FINISHED"} if done else {"CANCELLED"}
+
+
+def run_on_active(operator, context, work, refusals, steps=1000):
+    """Run ``work(obj, window_manager) -> message`` on the active object inside a progress bar
+    of ``steps``. A refusal (one of ``refusals``) is reported as an error naming the object and
+    cancels; otherwise the message is reported and the operator finishes."""
+    obj = context.active_object
+    wm = context.window_manager
+    wm.progress_begin(0, steps)
+    try:
+        message = work(obj, wm)
+    except refusals as error:
+        operator.report({"ERROR"}, f"{obj.name}: {error}")
+        return {"CANCELLED"}
+    finally:
+        wm.progress_end()
+    operator.report({"INFO"}, f"{obj.name}: {message}")
+    return {"FINISHED"}

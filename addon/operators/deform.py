@@ -89,18 +89,8 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         return True
 
     def execute(self, context):
-        obj = context.active_object
-        wm = context.window_manager
-        wm.progress_begin(0, self.layers + 1)
-        try:
-            message = self._deform(context, obj, wm)
-        except (DeformRefused, ValueError) as error:
-            self.report({"ERROR"}, f"{obj.name}: {error}")
-            return {"CANCELLED"}
-        finally:
-            wm.progress_end()
-        self.report({"INFO"}, f"{obj.name}: {message}")
-        return {"FINISHED"}
+        return common.run_on_active(self, context, lambda obj, wm: self._deform(context, obj, wm),
+                                    (DeformRefused, ValueError), steps=self.layers + 1)
 
     def _deform(self, context, obj, wm):
         from ..blender import mesh_bridge

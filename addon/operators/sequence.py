@@ -166,17 +166,11 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Ope
         if self.source == "ANIMATION" and not self.to_copy:
             self.report({"ERROR"}, f"{obj.name}: an animated object deforms on its own; write the keys to a copy")
             return {"CANCELLED"}
-        wm = context.window_manager
-        wm.progress_begin(0, 1000)
-        try:
-            message = self._compress(context, obj, lambda f: wm.progress_update(int(1000 * min(f, 1.0))))
-        except (SequenceRefused, ValueError, OSError) as error:
-            self.report({"ERROR"}, f"{obj.name}: {error}")
-            return {"CANCELLED"}
-        finally:
-            wm.progress_end()
-        self.report({"INFO"}, f"{obj.name}: {message}")
-        return {"FINISHED"}
+
+        def work(obj, wm):
+            return self._compress(context, obj, lambda fraction: wm.progress_update(int(1000 * min(fraction, 1.0))))
+
+        return common.run_on_active(self, context, work, (SequenceRefused, ValueError, OSError))
 
     def _compress(self, context, obj, progress):
         from ..core.sequence import compress_sequence, sequence_encoder

@@ -77,12 +77,21 @@ def plot(curves, path):
                     frontier.append(p)
                     best = p["surface_psnr"]
             axis.plot([p["bpv"] for p in frontier], [p["surface_psnr"] for p in frontier], style, label=label, ms=3)
-        axis.set_title(name)
-        axis.set_xlabel("bits per vertex")
-        axis.set_ylabel("surface psnr (dB)")
-        axis.set_xlim(0, 40)
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=7)
+        style_axis(axis, name, "bits per vertex", "surface psnr (dB)")
+    return save_figure(figure, path)
+
+
+def style_axis(axis, title, xlabel, ylabel):
+    """The look shared by the benchmarks' rate-distortion plots."""
+    axis.set_title(title)
+    axis.set_xlabel(xlabel)
+    axis.set_ylabel(ylabel)
+    axis.set_xlim(0, 40)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=7)
+
+
+def save_figure(figure, path):
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     return path

@@ -11,7 +11,7 @@ from addon.core.metrics import bbox_diagonal, bits_per_vertex_frame, sequence_er
 from addon.core.parameterize import parameterize
 from addon.core.sequence import compress_sequence, sequence_encoder
 
-from .codec import ensure
+from .codec import ensure, save_figure, style_axis
 from .data import load
 from .gltfpack import gltfpack_point
 from .pca import pca_points
@@ -74,15 +74,8 @@ def plot(curves, path):
             points = sorted(points, key=lambda p: p["bpvf"])
             axis.plot([p["bpvf"] for p in points], [p["psnr"] for p in points], "o-" if "OctaWave" in label else "s--",
                       label=label, ms=3)
-        axis.set_title(name)
-        axis.set_xlabel("bits per vertex per frame")
-        axis.set_ylabel("psnr (dB)")
-        axis.set_xlim(0, 40)
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=7)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    return path
+        style_axis(axis, name, "bits per vertex per frame", "psnr (dB)")
+    return save_figure(figure, path)
 
 
 def speed_rows(args):
