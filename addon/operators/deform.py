@@ -24,6 +24,12 @@ TARGET_KINDS = (
 )
 
 
+def in_space_of(obj, other, V):
+    """Local coordinates ``V`` (n, 3) of ``other`` expressed in ``obj``'s local space."""
+    to_local = np.array(obj.matrix_world.inverted() @ other.matrix_world)
+    return V @ to_local[:3, :3].T + to_local[:3, 3]
+
+
 class DeformRefused(ValueError):
     """The object, its groups or the target cannot drive a deformation; the message says why."""
 
@@ -46,8 +52,7 @@ def handle_targets(context, obj, kind, name, handles):
         if len(V) != len(obj.data.vertices):
             raise DeformRefused(f"'{name}' has {len(V)} vertices, the object {len(obj.data.vertices)}: handle "
                                 "targets need the same vertex count")
-        to_local = np.array(obj.matrix_world.inverted() @ target.matrix_world)
-        return V[handles] @ to_local[:3, :3].T + to_local[:3, 3]
+        return in_space_of(obj, target, V[handles])
     V, _ = mesh_bridge.mesh_arrays(obj, context.evaluated_depsgraph_get())
     if len(V) != len(obj.data.vertices):
         raise DeformRefused("the object's modifiers change its vertex count; hooks must only move vertices")
@@ -108,19 +113,24 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         targets = handle_targets(context, obj, self.target_kind, self.target_name, handles)
         deformer = HandleDeformer(V, F, handles, targets, roi=roi, roi_radius=self.roi_radius, units=self.wavelets,
                                   rotation_iterations=self.rotation_iterations)
-        wm.progress_update(1)
-        layers, reports = [], []
-        for k in range(1, self.layers + 1):
-            X, report = deformer.layer(k / self.layers)
-            layers.append(X)
-            reports.append(report)
-            wm.progress_update(k + 1)
+        layers, reports = self._layers(deformer, wm)
         write_layers(obj, layers, {"mode": "HANDLES", "handles": len(handles), "roi": len(deformer.roi),
                                    "fixed": len(deformer.fixed), "setup_seconds": deformer.setup_seconds,
                                    "network": deformer.network.report if deformer.network is not None else None,
                                    "layers": reports})
         return (f"{self.layers} layers from {len(handles)} handles over {len(deformer.roi)} vertices; "
                 f"last layer {reports[-1]['seconds']:.2f} s")
+
+    def _layers(self, producer, wm):
+        """Positions and reports of the layers ``t = 1/K … 1``, with the progress bar moving."""
+        wm.progress_update(1)
+        layers, reports = [], []
+        for k in range(1, self.layers + 1):
+            X, report = producer.layer(k / self.layers)
+            layers.append(X)
+            reports.append(report)
+            wm.progress_update(k + 1)
+        return layers, reports
 
     def _morph(self, context, obj, V, F, wm):
         from ..blender import mesh_bridge
@@ -143,16 +153,10 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         (V_s, F_s, S), (V_t, F_t, S_t) = spheres
         if len(V_s) != len(V):
             raise DeformRefused("morphing needs a closed source mesh (no holes to close)")
-        to_local = np.array(obj.matrix_world.inverted() @ target.matrix_world)
-        V_t = V_t @ to_local[:3, :3].T + to_local[:3, 3]
+        V_t = in_space_of(obj, target, V_t)
         morpher = Morpher(V, F, S, V_t, F_t, S_t, features, target_features, units=self.wavelets,
                           rotation_iterations=min(self.rotation_iterations, 10))
-        wm.progress_update(1)
-        layers, reports = [], []
-        for k in range(1, self.layers + 1):
-            X, report = morpher.layer(k / self.layers)
-            layers.append(X)
-            reports.append(report)
+        layers, reports = self._layers(morpher, wm)
         write_layers(obj, layers, {"mode": "MORPH", "handles": len(features), "roi": len(V), "fixed": 0,
                                    "setup_seconds": morpher.setup_seconds, "target": target.name,
                                    "network": morpher.network.report if morpher.network is not None else None,
