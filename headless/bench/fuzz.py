@@ -9,12 +9,15 @@ from addon.core import compress, owv_stream
 from addon.core.geometry_image import bake_geometry_image
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError
+from addon.core.sequence import sequence_encoder
+from addon.core.sequence_codec import decode_sequence
 
 NAME = "fuzz"
-DESCRIPTION = "decoder robustness: mutated streams (truncation, bit flips, resealed edits, chunk swaps, random headers)"
+DESCRIPTION = ("decoder robustness: mutated mesh and sequence streams (truncation, bit flips, resealed edits, "
+               "chunk swaps, random headers)")
 
 
-def _ellipsoid_stream():
+def _ellipsoid():
     t = (1 + 5 ** 0.5) / 2
     V = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
                   [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], dtype=float)
@@ -22,12 +25,23 @@ def _ellipsoid_stream():
                   [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
                   [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
     S = V / np.linalg.norm(V, axis=1, keepdims=True)
-    V = S * np.array([2.0, 1.0, 0.5])
+    return S * np.array([2.0, 1.0, 0.5]), F, S
+
+
+def _ellipsoid_stream():
+    V, F, S = _ellipsoid()
     image = bake_geometry_image(V, F, S, 65).positions
     return compress.encode(V, image, 65, keep=(5, 20, 100), mesh=(F, sphere_to_square(S))).data
 
 
-def mutations(data, rng, count):
+def _sequence_stream():
+    """Six layers of a squashing ellipsoid, intra every third layer, so every kind of layer chunk occurs."""
+    V, F, S = _ellipsoid()
+    frames = np.stack([V * np.array([1 + 0.1 * k, 1.0, 1 - 0.05 * k]) + [0.0, 0.02 * k * k, 0.0] for k in range(6)])
+    return sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-3, key_interval=3).data
+
+
+def mutations(data, rng, count, header="HEAD"):
     """Yield ``(kind, mutated stream)``."""
     import struct
     import zlib
@@ -64,31 +78,37 @@ def mutations(data, rng, count):
                 owv_stream.chunk(chunks[i][0], chunks[i][1]) for i in order)
         else:
             payload = rng.integers(0, 256, size=int(rng.integers(0, 96)), dtype=np.uint8).tobytes()
-            yield "random header", owv_stream.header_bytes() + owv_stream.chunk("HEAD", payload) + bytes(blob[6:])
+            rest = b"".join(owv_stream.chunk(kind, body) for kind, body, _ in chunks[1:])
+            yield "random header", owv_stream.header_bytes() + owv_stream.chunk(header, payload) + rest
 
 
 def run(args):
-    data = _ellipsoid_stream()
-    rng = np.random.default_rng(12_345)
     total = 1000 if args.quick else 10_000
-    stats = {}
-    tracemalloc.start()
-    for kind, blob in mutations(data, rng, total):
-        row = stats.setdefault(kind, {"cases": 0, "decoded": 0, "refused": 0, "crashes": 0, "slowest": 0.0})
-        row["cases"] += 1
-        started = time.perf_counter()
-        try:
-            compress.decode(blob)
-            row["decoded"] += 1
-        except OwvError:
-            row["refused"] += 1
-        except Exception as error:  # noqa: BLE001 — counting exactly these is the point
-            row["crashes"] += 1
-            print(f"  crash ({kind}): {type(error).__name__}: {error}")
-        row["slowest"] = max(row["slowest"], time.perf_counter() - started)
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    rows = [[kind, r["cases"], r["decoded"], r["refused"], r["crashes"], r["slowest"]] for kind, r in sorted(stats.items())]
-    return [{"title": f"{total} mutated streams (peak traced memory {peak / 2 ** 20:.1f} MiB; goal: 0 crashes, "
-                      "no decode over 2 s, under 1 GiB)",
-             "columns": ["mutation", "cases", "decoded", "refused", "crashes", "slowest decode (s)"], "rows": rows}]
+    tables = []
+    for name, data, decode, header in (("mesh", _ellipsoid_stream(), compress.decode, "HEAD"),
+                                       ("sequence", _sequence_stream(), decode_sequence, "SEQH")):
+        rng = np.random.default_rng(12_345)
+        stats = {}
+        tracemalloc.start()
+        for kind, blob in mutations(data, rng, total, header):
+            row = stats.setdefault(kind, {"cases": 0, "decoded": 0, "refused": 0, "crashes": 0, "slowest": 0.0})
+            row["cases"] += 1
+            started = time.perf_counter()
+            try:
+                decode(blob)
+                row["decoded"] += 1
+            except OwvError:
+                row["refused"] += 1
+            except Exception as error:  # noqa: BLE001 — counting exactly these is the point
+                row["crashes"] += 1
+                print(f"  crash ({name}, {kind}): {type(error).__name__}: {error}")
+            row["slowest"] = max(row["slowest"], time.perf_counter() - started)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        rows = [[kind, r["cases"], r["decoded"], r["refused"], r["crashes"], r["slowest"]]
+                for kind, r in sorted(stats.items())]
+        tables.append({"title": f"{total} mutated {name} streams of {len(data)} bytes (peak traced memory "
+                                f"{peak / 2 ** 20:.1f} MiB; goal: 0 crashes, no decode over 2 s, under 1 GiB)",
+                       "columns": ["mutation", "cases", "decoded", "refused", "crashes", "slowest decode (s)"],
+                       "rows": rows})
+    return tables
