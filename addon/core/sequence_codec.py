@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import compress, mesh_chunk, owv_stream, rice, varint, wavelet_codec
+from . import compress, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
 from .bake import readback_matrix_uv
 from .metrics import bbox_diagonal
 from .octahedral import check_image_size
@@ -81,6 +81,7 @@ class LayerInfo:
     image_ratio: float  # 0 when the layer has no geometry-image part
     bytes: int  # bytes of this layer's chunk
     end: int  # stream prefix length through this layer
+    model: bool = False  # stored as the handle edit that made it
 
 
 @dataclass
@@ -143,11 +144,12 @@ def _unpack_ints(reader, count):
 
 # --- prediction ----------------------------------------------------------------------------
 
-def _reference_indices(k, header):
-    """Decoded layers layer ``k`` may be predicted from (its group only, for random access)."""
+def _reference_indices(k, header, model_coded=()):
+    """Decoded layers layer ``k`` may be predicted from (its group only, for random access;
+    never a model-coded layer, whose regeneration is only as exact as floating point)."""
     group = k - k % header.key_interval if header.key_interval else 0
-    recent = range(max(group + 1, k - header.references), k)
-    return [group] + [j for j in recent if j != group]
+    recent = [j for j in range(group + 1, k) if j not in model_coded][-header.references:]
+    return [group] + recent
 
 
 def _design(references, channel):
@@ -197,13 +199,17 @@ class SequenceEncoder:
         self.B = B.tocsr()
         self.lay = wavelet_codec.layout(size, wavelet, levels)
         self.mesh_payload = mesh_chunk.encode_mesh(self.F, uv)
-        _, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))
+        self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
         self.size = size
 
     def encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
-               image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None):
-        """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence."""
+               image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None):
+        """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.
+
+        ``models``: {layer: model_layers.DeformModel} for layers stored as the handle edit that
+        made them (their rows of ``frames`` are only used to measure them).
+        """
         frames = np.asarray(frames, dtype=np.float64)
         if mode not in MODES:
             raise ValueError(f"unknown sequence mode '{mode}' (choose from {', '.join(MODES)})")
@@ -218,13 +224,24 @@ class SequenceEncoder:
         data = bytearray(owv_stream.header_bytes() + owv_stream.chunk("SEQH", _header_payload(header)))
         data += owv_stream.chunk("MESH", self.mesh_payload)
         decoded = np.empty_like(frames)
-        infos = []
+        infos, models, deformers = [], dict(models or {}), {}
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
+            if k in models:
+                model = models[k]
+                if intra or not 0 <= model.reference < k or model.reference in models:
+                    raise ValueError(f"layer {k} cannot be model-coded on layer {model.reference} (it is intra, "
+                                     "or its rest layer is not an earlier geometry-coded layer)")
+                shared = next((j for j in sorted(models) if j < k and models[j].key() == model.key()), None)
+                payload = model_layers.payload(k, model, shared)
+                decoded[k] = model_layers.regenerate(model, decoded[model.reference], self.faces, deformers)
+                data += owv_stream.chunk("MODL", payload)
+                infos.append(LayerInfo(k, False, 0.0, len(payload) + 12, len(data), model=True))
+                continue
             if intra:
                 coefficients, prediction = np.zeros((3, 0), np.float32), np.broadcast_to(header.centre, target.shape)
             else:
-                refs = [decoded[j] for j in _reference_indices(k, header)]
+                refs = [decoded[j] for j in _reference_indices(k, header, models)]
                 coefficients, prediction = _fit_predictor(refs, target)
             payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
                                                              image_ratios)
@@ -371,21 +388,32 @@ def decode_sequence(data, progress=None):
         raise OwvError("sequence stream has no mesh chunk after its header")
     faces, uv = mesh_chunk.decode_mesh(chunks[1][1], header.vertices)
     frame_chunks = chunks[2:]
-    if len(frame_chunks) > header.layers or any(kind != "FRAM" for kind, _, _ in frame_chunks):
+    if len(frame_chunks) > header.layers or any(kind not in ("FRAM", "MODL") for kind, _, _ in frame_chunks):
         raise OwvError(f"sequence stream has chunks other than its {header.layers} layer chunks")
     if not frame_chunks:
         raise OwvError("sequence stream holds no layer")
     R = readback_matrix_uv(uv, header.size)
     n = header.vertices
     frames = np.empty((len(frame_chunks), n, 3))
-    for k, (_, payload, _) in enumerate(frame_chunks):
-        frames[k] = _decode_layer(payload, k, header, lay, R, frames)
+    model_coded, deformers = {}, {}
+    for k, (kind, payload, _) in enumerate(frame_chunks):
+        if kind == "MODL":
+            model = model_layers.read(payload, k, n, model_coded)
+            if _is_intra(k, header) or model.reference in model_coded:
+                raise OwvError(f"layer {k} is model-coded where the stream needs geometry")
+            try:
+                frames[k] = model_layers.regenerate(model, frames[model.reference], faces, deformers)
+            except (ValueError, RuntimeError, np.linalg.LinAlgError) as error:  # RuntimeError: a singular system
+                raise OwvError(f"model layer {k}: {error}") from None
+            model_coded[k] = model
+        else:
+            frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded)
         if progress:
             progress(k + 1, len(frame_chunks))
     return DecodedSequence(header, frames, faces, uv)
 
 
-def _decode_layer(payload, k, header, lay, R, frames):
+def _decode_layer(payload, k, header, lay, R, frames, model_coded):
     r = Reader(payload, f"layer {k}")
     index, flags, p = r.unpack("<IBB")
     if index != k:
@@ -393,7 +421,7 @@ def _decode_layer(payload, k, header, lay, R, frames):
     intra = bool(flags & _INTRA)
     if intra != bool(_is_intra(k, header)) or flags & ~(_INTRA | _IMAGE):
         raise OwvError(f"layer {k} has flags {flags}, which this stream's mode does not allow")
-    refs = [] if intra else _reference_indices(k, header)
+    refs = [] if intra else _reference_indices(k, header, model_coded)
     if p != (0 if intra else len(refs) + 3):
         raise OwvError(f"layer {k} has {p} predictor coefficients per channel")
     coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)

@@ -114,10 +114,13 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         deformer = HandleDeformer(V, F, handles, targets, roi=roi, roi_radius=self.roi_radius, units=self.wavelets,
                                   rotation_iterations=self.rotation_iterations)
         layers, reports = self._layers(deformer, wm)
+        model = {"handles": handles.tolist(), "targets": np.asarray(targets).tolist(),
+                 "roi": None if roi is None else roi.tolist(), "roi_radius": self.roi_radius,
+                 "units": self.wavelets, "rotation_iterations": self.rotation_iterations}
         write_layers(obj, layers, {"mode": "HANDLES", "handles": len(handles), "roi": len(deformer.roi),
                                    "fixed": len(deformer.fixed), "setup_seconds": deformer.setup_seconds,
                                    "network": deformer.network.report if deformer.network is not None else None,
-                                   "layers": reports})
+                                   "layers": reports, "model": model})
         return (f"{self.layers} layers from {len(handles)} handles over {len(deformer.roi)} vertices; "
                 f"last layer {reports[-1]['seconds']:.2f} s")
 

@@ -14,6 +14,8 @@ FRAME_PREFIX = "OW Frame "
 SOURCES = (
     ("SHAPE_KEYS", "Shape Keys", "The basis and every shape key of the object, in their order (OW keys excluded)"),
     ("ANIMATION", "Animation", "The evaluated mesh (armature, modifiers, caches) at every frame of the range"),
+    ("DEFORM", "Deformation Layers", "The basis and the OW Deform shape keys, stored as the handle edit that made "
+                                     "them (a few hundred bytes a layer) while the basis is unchanged"),
 )
 TARGETS = (
     ("PSNR", "Quality (PSNR)", "The coarsest quantizer whose decoded sequence reaches this psnr"),
@@ -43,6 +45,35 @@ def shape_key_layers(obj):
     if len(blocks) < 2:
         raise SequenceRefused("the object's only shape keys are OctaWave's own results")
     return np.stack([mesh_bridge.shape_key_positions(b) for b in blocks])
+
+
+def deformation_layers(obj):
+    """The basis and the ``OW Deform k`` keys (T, n, 3), and the models that regenerate them
+    ({layer: DeformModel}, empty when the keys no longer match the last deformation's record)."""
+    import numpy as np
+
+    from ..blender import mesh_bridge
+    from ..core.model_layers import DeformModel
+    from ..ui.properties import stored_report
+    from .deform import DEFORM_PREFIX
+
+    keys = obj.data.shape_keys
+    blocks = sorted((b for b in keys.key_blocks if b.name.startswith(DEFORM_PREFIX)) if keys else [],
+                    key=lambda b: int(b.name[len(DEFORM_PREFIX):]) if b.name[len(DEFORM_PREFIX):].isdigit() else 0)
+    if not blocks:
+        raise SequenceRefused("the object has no OW Deform shape keys (run Deform first)")
+    rest = mesh_bridge.shape_key_positions(keys.reference_key)
+    frames = np.stack([rest] + [mesh_bridge.shape_key_positions(b) for b in blocks])
+    report = stored_report(obj, "deformation") or {}
+    model = report.get("model")
+    if (model is None or len(report.get("layers", ())) != len(blocks)
+            or not np.allclose(rest, mesh_bridge.vertex_positions(obj.data))):
+        return frames, {}
+    roi = None if model["roi"] is None else np.array(model["roi"], dtype=np.int64)
+    return frames, {k: DeformModel(0, k / len(blocks), np.array(model["handles"], dtype=np.int64),
+                                   np.array(model["targets"]), roi, model["roi_radius"], model["units"],
+                                   model["rotation_iterations"])
+                    for k in range(1, len(blocks) + 1)}
 
 
 def animation_layers(context, obj, first, last, n, F_rest):
@@ -178,8 +209,11 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Ope
 
         V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
         scene = context.scene
+        models = {}
         if self.source == "SHAPE_KEYS":
             frames, frame_start = shape_key_layers(obj), scene.frame_start
+        elif self.source == "DEFORM":
+            (frames, models), frame_start = deformation_layers(obj), scene.frame_start
         else:
             first = scene.frame_start if self.frame_first < 0 else self.frame_first
             last = scene.frame_end if self.frame_last < 0 else self.frame_last
@@ -192,7 +226,7 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Ope
             encoder, frames, psnr=self.target_psnr if self.target == "PSNR" else None,
             bpvf=self.target_bpvf if self.target == "BPVF" else None, mode=self.mode,
             key_interval=self.key_interval, frame_start=frame_start, fps=scene.render.fps / scene.render.fps_base,
-            progress=lambda done, total: progress(0.9 * done / total))
+            progress=lambda done, total: progress(0.9 * done / total), models=models)
         path = bpy.path.abspath(self.filepath) if self.filepath else ""
         if path:
             write_atomically(path, encoded.data)

@@ -7,6 +7,7 @@ import numpy as np
 
 from addon.core import compress, owv_stream
 from addon.core.geometry_image import bake_geometry_image
+from addon.core.model_layers import DeformModel
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError
 from addon.core.sequence import sequence_encoder
@@ -35,10 +36,13 @@ def _ellipsoid_stream():
 
 
 def _sequence_stream():
-    """Six layers of a squashing ellipsoid, intra every third layer, so every kind of layer chunk occurs."""
+    """Six layers of a squashing ellipsoid, intra every third layer, layers 1 and 2 model-coded
+    (the second sharing the first's deformation), so every kind of layer chunk occurs."""
     V, F, S = _ellipsoid()
     frames = np.stack([V * np.array([1 + 0.1 * k, 1.0, 1 - 0.05 * k]) + [0.0, 0.02 * k * k, 0.0] for k in range(6)])
-    return sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-3, key_interval=3).data
+    handles = np.array([0, 3, 5])
+    models = {k: DeformModel(0, k / 2, handles, V[handles] + [0.1, 0.0, 0.0], None, 1.0, 0, 2) for k in (1, 2)}
+    return sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-3, key_interval=3, models=models).data
 
 
 def mutations(data, rng, count, header="HEAD"):

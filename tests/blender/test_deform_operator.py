@@ -149,3 +149,24 @@ def test_morph_needs_parameterized_meshes(scene):
     with pytest.raises(RuntimeError, match="parameterize 'Source' first"):
         bpy.ops.octawave.deform(mode="MORPH", target_name="Target")
     assert fingerprint() == before
+
+
+def test_deformation_layers_are_stored_model_coded(capsule, tmp_path):
+    obj, top, _ = capsule
+    bpy.ops.octawave.parameterize(add_shape_key=False)
+    mesh_bridge.write_shape_key(obj, "Bent", bent(obj, top))
+    bpy.ops.octawave.deform(target_kind="SHAPE_KEY", target_name="Bent", layers=4, roi_radius=1.0)
+    path = str(tmp_path / "deform.owv")
+    assert bpy.ops.octawave.compress_sequence(source="DEFORM", filepath=path, target_psnr=65.0) == {"FINISHED"}
+    report = stored_report(obj, "sequence")
+    layers = report["layers"]
+    assert [layer["model_coded"] for layer in layers] == [False, True, True, True, True]
+    handles = len(stored_report(obj, "deformation")["model"]["handles"])
+    assert layers[1]["bytes"] < 14 * handles + 64  # the handles and their f32 targets, once
+    assert all(layer["bytes"] < 40 for layer in layers[2:])  # later layers only say "t" and "same as layer 1"
+    assert all(layer["psnr"] > 60 for layer in layers[1:])  # regenerated vs the OW Deform key
+    copy = bpy.data.objects[report["object"]]
+    keys = obj.data.shape_keys.key_blocks
+    for k in range(1, 5):
+        np.testing.assert_allclose(mesh_bridge.shape_key_positions(copy.data.shape_keys.key_blocks[f"OW Frame {k}"]),
+                                   mesh_bridge.shape_key_positions(keys[f"OW Deform {k}"]), atol=2 * report["step"])

@@ -181,3 +181,26 @@ def test_integer_blocks_pick_the_smaller_coder_and_round_trip(values, kind):
     block = sc._pack_ints(values.astype(np.int64))
     assert block[0] == kind
     np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values)), values)
+
+
+def test_model_coded_layers_are_regenerated_by_the_decoder(sphere, encoder):
+    from addon.core.deform import HandleDeformer
+    from addon.core.model_layers import DeformModel
+
+    V = sphere[0]
+    handles = np.concatenate([np.argsort(V[:, 2])[-6:], np.argsort(V[:, 2])[:6]])  # top and bottom caps
+    targets = V[handles] + np.where(V[handles, 2:] > 0, [0.3, 0.0, 0.1], 0.0)
+    deformer = HandleDeformer(V, sphere[1], handles, targets, roi_radius=1.0, units=5)
+    frames = np.stack([V] + [deformer.layer(k / 4)[0] for k in range(1, 5)])
+    models = {k: DeformModel(0, k / 4, handles, targets, None, 1.0, 5, 10) for k in (1, 2, 3)}
+    encoded = encoder.encode(frames, 1e-5, models=models)
+    decoded = sc.decode_sequence(encoded.data)
+    np.testing.assert_array_equal(decoded.frames, encoded.decoded)
+    assert [layer.model for layer in encoded.layers] == [False, True, True, True, False]
+    geometry = encoder.encode(frames, 1e-5)
+    for k in (1, 2, 3):
+        assert encoded.layers[k].bytes < 0.5 * geometry.layers[k].bytes  # 202 B vs 697-4,300 B here
+        # regenerated from the decoded rest layer: off by about the rest layer's quantization
+        assert np.abs(decoded.frames[k] - frames[k]).max() < 20 * 1e-5
+    with pytest.raises(ValueError, match="cannot be model-coded"):
+        encoder.encode(frames, 1e-5, models={0: models[1]})
