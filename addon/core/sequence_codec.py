@@ -27,7 +27,7 @@ import numpy as np
 
 from . import compress, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
 from .bake import readback_matrix_uv
-from .metrics import bbox_diagonal
+from .metrics import bbox_diagonal, sequence_errors
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
 
@@ -101,9 +101,8 @@ class DecodedSequence:
 
 
 def is_sequence_stream(data):
-    """Whether a (CRC-valid) stream holds a sequence rather than a single mesh."""
-    chunks = owv_stream.read_chunks(data)
-    return bool(chunks) and chunks[0][0] == "SEQH"
+    """Whether a stream's first chunk is a sequence header (the decoders check everything else)."""
+    return bytes(data[:4]) == owv_stream.MAGIC and bytes(data[6:10]) == b"SEQH"
 
 
 # --- ints ↔ bytes --------------------------------------------------------------------------
@@ -195,10 +194,9 @@ class SequenceEncoder:
 
     def __init__(self, F, B, uv, size, wavelet=wavelet_codec.WAVELET, levels=None):
         check_image_size(size)
-        self.F = np.asarray(F, dtype=np.int64)
         self.B = B.tocsr()
         self.lay = wavelet_codec.layout(size, wavelet, levels)
-        self.mesh_payload = mesh_chunk.encode_mesh(self.F, uv)
+        self.mesh_payload = mesh_chunk.encode_mesh(np.asarray(F, dtype=np.int64), uv)
         self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
         self.size = size
@@ -225,6 +223,7 @@ class SequenceEncoder:
         data += owv_stream.chunk("MESH", self.mesh_payload)
         decoded = np.empty_like(frames)
         infos, models, deformers = [], dict(models or {}), {}
+        first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
             if k in models:
@@ -232,21 +231,25 @@ class SequenceEncoder:
                 if intra or not 0 <= model.reference < k or model.reference in models:
                     raise ValueError(f"layer {k} cannot be model-coded on layer {model.reference} (it is intra, "
                                      "or its rest layer is not an earlier geometry-coded layer)")
-                shared = next((j for j in sorted(models) if j < k and models[j].key() == model.key()), None)
+                key = model.key()
+                shared = first_with_key.get(key)
+                if shared is None:
+                    first_with_key[key] = k
                 payload = model_layers.payload(k, model, shared)
                 decoded[k] = model_layers.regenerate(model, decoded[model.reference], self.faces, deformers)
                 data += owv_stream.chunk("MODL", payload)
                 infos.append(LayerInfo(k, False, 0.0, len(payload) + 12, len(data), model=True))
-                continue
-            if intra:
-                coefficients, prediction = np.zeros((3, 0), np.float32), np.broadcast_to(header.centre, target.shape)
             else:
-                refs = [decoded[j] for j in _reference_indices(k, header, models)]
-                coefficients, prediction = _fit_predictor(refs, target)
-            payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
-                                                             image_ratios)
-            data += owv_stream.chunk("FRAM", payload)
-            infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data)))
+                if intra:
+                    coefficients = np.zeros((3, 0), np.float32)
+                    prediction = np.broadcast_to(header.centre, target.shape)
+                else:
+                    refs = [decoded[j] for j in _reference_indices(k, header, models)]
+                    coefficients, prediction = _fit_predictor(refs, target)
+                payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
+                                                                 image_ratios)
+                data += owv_stream.chunk("FRAM", payload)
+                infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data)))
             if progress:
                 progress(k + 1, len(frames))
         return EncodedSequence(bytes(data), header, infos, decoded)
@@ -257,7 +260,8 @@ class SequenceEncoder:
         Candidates are ranked by an entropy estimate, so only the chosen one is packed.
         """
         residual = target - prediction
-        candidates = [(_estimated_bits(_dead_zone(residual / step, DEAD_ZONE)), 0.0, None)]
+        qv = _dead_zone(residual / step, DEAD_ZONE)
+        candidates = [(_estimated_bits(qv), 0.0, None, qv)]
         analysed = wavelet_codec.analyze(self.B @ residual, self.lay, np.zeros(3)) if image_ratios else None
         for ratio in sorted(image_ratios, reverse=True):  # coarse to fine, while the estimate improves
             image_step = float(np.float32(ratio * step))
@@ -265,18 +269,18 @@ class SequenceEncoder:
             if not q.any():
                 continue
             approximation = self.R @ wavelet_codec.synthesize(q * image_step, self.lay, np.zeros(3))
-            bits = _estimated_bits(q) + _estimated_bits(_dead_zone((residual - approximation) / step, DEAD_ZONE))
+            qv = _dead_zone((residual - approximation) / step, DEAD_ZONE)
+            bits = _estimated_bits(q) + _estimated_bits(qv)
             if len(candidates) > 1 and bits > candidates[-1][0]:
                 break
-            candidates.append((bits, ratio, (image_step, q, approximation)))
-        _, ratio, image = min(candidates, key=lambda c: c[0])
+            candidates.append((bits, ratio, (image_step, q, approximation), qv))
+        _, ratio, image, qv = min(candidates, key=lambda c: c[0])
         payload = struct.pack("<IBB", k, (_INTRA if intra else 0) | (_IMAGE if ratio else 0), coefficients.shape[1])
         payload += coefficients.astype("<f4").tobytes()
         approximation = 0.0
         if image is not None:
             image_step, q, approximation = image
             payload += struct.pack("<f", image_step) + _pack_ints(q)
-        qv = _dead_zone((residual - approximation) / step, DEAD_ZONE)
         payload += _pack_ints(qv.ravel())
         return payload, prediction + approximation + qv * step, ratio
 
@@ -303,8 +307,6 @@ def _is_intra(k, header):
 def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, **options):
     """Search the vertex step for a target ``psnr`` (the coarsest step reaching it) or ``bpvf``
     (the finest step within it), by bisection on a log scale. Returns the EncodedSequence."""
-    from .metrics import sequence_errors
-
     frames = np.asarray(frames, dtype=np.float64)
     T, n = frames.shape[:2]
 

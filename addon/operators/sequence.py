@@ -205,7 +205,6 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Ope
 
     def _compress(self, context, obj, progress):
         from ..core.sequence import compress_sequence, sequence_encoder
-        from ..core.sequence_codec import decode_sequence
 
         V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
         scene = context.scene
@@ -230,10 +229,9 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Ope
         path = bpy.path.abspath(self.filepath) if self.filepath else ""
         if path:
             write_atomically(path, encoded.data)
-        decoded = decode_sequence(encoded.data).frames  # what a reader of the file gets
         progress(0.95)
         target = result_object(context, obj, self.to_copy)
-        write_frame_keys(target, decoded, frame_start)
+        write_frame_keys(target, encoded.decoded, frame_start)  # exactly what a reader of the stream gets
         report.update(source=self.source, filepath=path, object=target.name)
         text = json.dumps(report)
         obj.octawave.sequence_json = text
