@@ -67,6 +67,14 @@ def write_shape_key(obj, name, positions):
     return block
 
 
+def remove_shape_keys(obj, prefix):
+    """Remove the object's shape keys whose names start with ``prefix`` (the others stay)."""
+    keys = obj.data.shape_keys
+    if keys is not None:
+        for block in [b for b in keys.key_blocks if b.name.startswith(prefix)]:
+            obj.shape_key_remove(block)
+
+
 def write_point_vectors(mesh, name, vectors):
     """Create or replace the point attribute ``name`` (FLOAT_VECTOR) with ``(n, 3)`` values."""
     existing = mesh.attributes.get(name)

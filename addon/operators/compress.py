@@ -40,10 +40,7 @@ def replace_lod_keys(obj, layers, positions):
     """Drop this object's earlier ``OW LOD`` keys and write one per layer (value 0)."""
     from ..blender import mesh_bridge
 
-    keys = obj.data.shape_keys
-    if keys is not None:
-        for block in [b for b in keys.key_blocks if b.name.startswith(LOD_PREFIX)]:
-            obj.shape_key_remove(block)
+    mesh_bridge.remove_shape_keys(obj, LOD_PREFIX)
     for layer, V in zip(layers, positions):
         mesh_bridge.write_shape_key(obj, LOD_PREFIX + layer["label"], V)
 

@@ -172,10 +172,7 @@ def write_layers(obj, layers, report):
     """Replace the object's ``OW Deform`` keys with one per layer and store the report."""
     from ..blender import mesh_bridge
 
-    keys = obj.data.shape_keys
-    if keys is not None:
-        for block in [b for b in keys.key_blocks if b.name.startswith(DEFORM_PREFIX)]:
-            obj.shape_key_remove(block)
+    mesh_bridge.remove_shape_keys(obj, DEFORM_PREFIX)
     for k, X in enumerate(layers, start=1):
         mesh_bridge.write_shape_key(obj, f"{DEFORM_PREFIX}{k}", X)
     obj.octawave.deformation_json = json.dumps(report)

@@ -101,15 +101,13 @@ def animation_layers(context, obj, first, last, n, F_rest):
 
 def write_frame_keys(obj, layers, frame_start):
     """Replace ``obj``'s ``OW Frame`` keys with one per layer, keyed so frame ``frame_start + k``
-    shows layer ``k`` (constant interpolation), and extend the scene's range to cover them."""
+    shows layer ``k`` (constant interpolation). Other keys and their animation are kept."""
     from ..blender import mesh_bridge
 
     keys = obj.data.shape_keys
-    if keys is not None:
-        for block in [b for b in keys.key_blocks if b.name.startswith(FRAME_PREFIX)]:
-            obj.shape_key_remove(block)
-        if keys.animation_data is not None:
-            keys.animation_data_clear()
+    if keys is not None and keys.animation_data is not None and keys.animation_data.action is not None:
+        _remove_fcurves(keys.animation_data.action, f'key_blocks["{FRAME_PREFIX}')
+    mesh_bridge.remove_shape_keys(obj, FRAME_PREFIX)
     blocks = [mesh_bridge.write_shape_key(obj, f"{FRAME_PREFIX}{k}", V) for k, V in enumerate(layers)]
     last = frame_start + len(blocks) - 1
     for k, block in enumerate(blocks):
@@ -121,22 +119,31 @@ def write_frame_keys(obj, layers, frame_start):
         block.value = 0.0
     action = obj.data.shape_keys.animation_data.action
     for fcurve in _fcurves(action):
-        for point in fcurve.keyframe_points:
-            point.interpolation = "CONSTANT"
+        if fcurve.data_path.startswith(f'key_blocks["{FRAME_PREFIX}'):
+            for point in fcurve.keyframe_points:
+                point.interpolation = "CONSTANT"
     obj.data.update()
     return blocks
 
 
-def _fcurves(action):
-    """An action's F-curves (Blender 4.4+ keeps them in layered channelbags)."""
+def _fcurve_collections(action):
+    """The F-curve collections of an action: its own (before 4.4) or its layered channelbags'."""
     if hasattr(action, "fcurves") and len(getattr(action, "fcurves", ())):
-        return list(action.fcurves)
-    curves = []
-    for layer in getattr(action, "layers", ()):
-        for strip in layer.strips:
-            for bag in getattr(strip, "channelbags", ()):
-                curves.extend(bag.fcurves)
-    return curves
+        return [action.fcurves]
+    return [bag.fcurves for layer in getattr(action, "layers", ()) for strip in layer.strips
+            for bag in getattr(strip, "channelbags", ())]
+
+
+def _fcurves(action):
+    """An action's F-curves, whichever way the Blender version stores them."""
+    return [fcurve for curves in _fcurve_collections(action) for fcurve in curves]
+
+
+def _remove_fcurves(action, prefix):
+    """Remove the action's F-curves whose data path starts with ``prefix``."""
+    for curves in _fcurve_collections(action):
+        for fcurve in [f for f in curves if f.data_path.startswith(prefix)]:
+            curves.remove(fcurve)
 
 
 def result_object(context, obj, to_copy):
@@ -286,7 +293,7 @@ class OCTAWAVE_OT_play_sequence(bpy.types.Operator):
     def execute(self, context):
         obj = self.keyed_object(context)
         frames = [point.co[0] for fcurve in _fcurves(obj.data.shape_keys.animation_data.action)
-                  for point in fcurve.keyframe_points]
+                  if fcurve.data_path.startswith(f'key_blocks["{FRAME_PREFIX}') for point in fcurve.keyframe_points]
         scene = context.scene
         scene.frame_start, scene.frame_end = int(min(frames)), int(max(frames))
         scene.frame_set(scene.frame_start)

@@ -156,3 +156,16 @@ def test_play_sequence_sets_the_timeline_to_the_layers(cow):
     assert bpy.ops.octawave.play_sequence.poll()  # the source finds the copy it wrote
     assert bpy.ops.octawave.play_sequence() == {"FINISHED"}
     assert (scene.frame_start, scene.frame_end) == (1, LAYERS)
+
+
+def test_rewriting_frame_keys_keeps_the_artists_key_animation(cow):
+    own = cow.data.shape_keys.key_blocks["Frame 1"]
+    own.value = 0.5
+    own.keyframe_insert("value", frame=40)
+    for _ in range(2):
+        assert bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=45.0) == {"FINISHED"}
+    from addon.operators.sequence import _fcurves
+
+    paths = [f.data_path for f in _fcurves(cow.data.shape_keys.animation_data.action)]
+    assert paths.count('key_blocks["Frame 1"].value') == 1
+    assert sorted(p for p in paths if "OW Frame" in p) == sorted(f'key_blocks["OW Frame {k}"].value' for k in range(LAYERS))
