@@ -69,9 +69,12 @@ class LaplacianEditor:
     ----------
     V, F : the rest mesh, (n, 3) and (m, 3)
     constrained : (c,) int   vertices held at given positions (handles plus the fixed region)
+    pull_weight : float      0, or the weight of an extra term ``λ Σ A_i ‖x_i − P_i‖²`` that pulls
+                             every vertex towards given points ``P`` (``solve(pull=P)``), with ``λ`` this
+                             weight times the mean diagonal of ``LM⁻¹L`` over the mean area
     """
 
-    def __init__(self, V, F, constrained):
+    def __init__(self, V, F, constrained, pull_weight=0.0):
         self.V = np.asarray(V, dtype=np.float64)
         n = len(self.V)
         self.constrained = np.asarray(constrained, dtype=np.int64)  # targets come in this order
@@ -84,7 +87,9 @@ class LaplacianEditor:
         self.free = np.setdiff1d(np.arange(n), self.constrained)
         L, M = cotangent_laplacian(self.V, F)
         self.L, self.M = L, M
-        K = (L @ sp.diags(1.0 / M) @ L).tocsc()
+        K = L @ sp.diags(1.0 / M) @ L
+        self.pull = pull_weight * K.diagonal().mean() / M.mean()
+        K = (K + self.pull * sp.diags(M)).tocsc() if self.pull else K.tocsc()
         self.K_fc = K[self.free][:, self.constrained]
         self.solve_free = spla.factorized(K[self.free][:, self.free].tocsc()) if len(self.free) else None
         self.delta = (L @ self.V) / M[:, None]  # δ = M⁻¹ L V
@@ -108,12 +113,15 @@ class LaplacianEditor:
             X[self.free] = np.column_stack([self.solve_free(b[:, c]) for c in range(3)])
         return X
 
-    def solve(self, targets, guide=None, iterations=3):
+    def solve(self, targets, guide=None, iterations=3, pull=None):
         """Positions (n, 3) with the constrained vertices at ``targets`` (c, 3).
 
         ``guide`` (n, 3): a deformation to take the first rotations from (None: identity);
-        ``iterations``: rotation re-estimations from the solution after the first solve.
+        ``iterations``: rotation re-estimations from the solution after the first solve;
+        ``pull`` (n, 3): the points of the pull term (required when ``pull_weight`` was set).
         """
+        if bool(self.pull) != (pull is not None):
+            raise ValueError("pull points go with an editor made with a pull weight, and only with one")
         targets = np.asarray(targets, dtype=np.float64)
         n = len(self.V)
         X = self.V.copy() if guide is None else np.asarray(guide, dtype=np.float64).copy()
@@ -122,6 +130,8 @@ class LaplacianEditor:
         for iteration in range(iterations + 1):
             delta = self.delta if R is None else np.einsum("nij,nj->ni", R, self.delta)
             rhs = self.L @ delta  # L R δ (the areas cancel: M · M⁻¹)
+            if pull is not None:
+                rhs = rhs + self.pull * self.M[:, None] * pull
             if self.solve_free is not None:
                 b = rhs[self.free] - self.K_fc @ targets
                 X[self.free] = np.column_stack([self.solve_free(b[:, c]) for c in range(3)])

@@ -14,11 +14,9 @@
 import time
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .bake import bake_matrix, readback_matrix
-from .laplacian_editing import cotangent_laplacian, fit_rotations
+from .laplacian_editing import LaplacianEditor
 from .wavelet_network import fit_network
 
 DEFAULT_SURFACE_WEIGHT = 1.0
@@ -65,33 +63,10 @@ class Morpher:
         self.surface_points = readback_matrix(W, IMAGE_SIZE) @ image
         self.features, self.feature_targets = features, np.asarray(V_target, dtype=np.float64)[target_features]
 
-        L, M = cotangent_laplacian(self.V, F)
-        K = L @ sp.diags(1.0 / M) @ L
-        lam = surface_weight * K.diagonal().mean() / M.mean()
-        self.lam, self.L, self.M = lam, L, M
-        system = (K + lam * sp.diags(M)).tocsc()
-        self.free = np.setdiff1d(np.arange(len(V)), features)
-        self.K_fc = system[self.free][:, features]
-        self.solve_free = spla.factorized(system[self.free][:, self.free].tocsc())
-        self.delta = (L @ self.V) / M[:, None]
-        coo = sp.triu(L, k=1).tocoo()
-        pairs = np.stack([coo.row, coo.col], axis=1)
-        self.edges = np.concatenate([pairs, pairs[:, ::-1]])
-        self.edge_weights = np.abs(np.concatenate([coo.data, coo.data]))
-        self.iterations = rotation_iterations
-        self.result = self._solve()
+        editor = LaplacianEditor(self.V, F, features, pull_weight=surface_weight)
+        self.result = editor.solve(self.feature_targets, self.surface_points, rotation_iterations,
+                                   pull=self.surface_points)
         self.setup_seconds = time.perf_counter() - started
-
-    def _solve(self):
-        X = self.surface_points.copy()
-        X[self.features] = self.feature_targets
-        n = len(self.V)
-        for iteration in range(self.iterations + 1):
-            R = fit_rotations(self.V, X, self.edges, self.edge_weights, n)
-            rhs = self.L @ np.einsum("nij,nj->ni", R, self.delta) + self.lam * self.M[:, None] * self.surface_points
-            b = rhs[self.free] - self.K_fc @ self.feature_targets
-            X[self.free] = np.column_stack([self.solve_free(b[:, c]) for c in range(3)])
-        return X
 
     def layer(self, t):
         """The layer at ``t`` in [0, 1] and its report (feature alignment error: Σ distances)."""
