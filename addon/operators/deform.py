@@ -101,9 +101,9 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         from ..blender import mesh_bridge
         from ..core.deform import HandleDeformer
 
-        V, F, _, _ = common.surface_arrays(obj, self.close_holes)
+        V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
         if self.mode == "MORPH":
-            return self._morph(context, obj, V, F, wm)
+            return self._morph(context, obj, V, F, V_work, F_work, wm)
         handles = mesh_bridge.vertex_group_members(obj, HANDLES_GROUP)
         if handles is None or len(handles) == 0:
             raise DeformRefused(f"the '{HANDLES_GROUP}' vertex group is {'missing' if handles is None else 'empty'}")
@@ -135,7 +135,7 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
             wm.progress_update(k + 1)
         return layers, reports
 
-    def _morph(self, context, obj, V, F, wm):
+    def _morph(self, context, obj, V, F, V_work, F_work, wm):
         from ..blender import mesh_bridge
         from ..core.morph import Morpher
         from .bake import _sphere
@@ -147,15 +147,14 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         target_features = mesh_bridge.vertex_group_members(target, FEATURES_GROUP, by_weight=True)
         if features is None or target_features is None:
             raise DeformRefused(f"both meshes need an '{FEATURES_GROUP}' vertex group")
-        spheres = []
         for mesh_object in (obj, target):
             if mesh_object.data.attributes.get(common.SPHERE_ATTRIBUTE) is None:
                 raise DeformRefused(f"parameterize '{mesh_object.name}' first (it has no sphere map)")
-            _, _, V_work, F_work = common.surface_arrays(mesh_object, self.close_holes)
-            spheres.append((V_work, F_work, _sphere(mesh_object, V_work, F_work)))
-        (V_s, F_s, S), (V_t, F_t, S_t) = spheres
-        if len(V_s) != len(V):
+        if len(V_work) != len(V):
             raise DeformRefused("morphing needs a closed source mesh (no holes to close)")
+        S = _sphere(obj, V_work, F_work)
+        _, _, V_t, F_t = common.surface_arrays(target, self.close_holes)
+        S_t = _sphere(target, V_t, F_t)
         V_t = in_space_of(obj, target, V_t)
         morpher = Morpher(V, F, S, V_t, F_t, S_t, features, target_features, units=self.wavelets,
                           rotation_iterations=min(self.rotation_iterations, 10))
