@@ -44,12 +44,7 @@ def load_meshes(path):
     list of bpy.types.Object
         The mesh objects to work on; the first one is active.
     """
-    if not os.path.isfile(path):
-        raise Refused(f"no such file: {path}")
-    suffix = os.path.splitext(path)[1].lower()
-    if suffix not in MESH_SUFFIXES:
-        raise Refused(f"unsupported file type '{suffix}' for {os.path.basename(path)} (use {', '.join(MESH_SUFFIXES)})")
-    if suffix == ".blend":
+    if _checked_suffix(path) == ".blend":
         try:
             bpy.ops.wm.open_mainfile(filepath=path)
         except RuntimeError as error:
@@ -58,19 +53,46 @@ def load_meshes(path):
         objects = objects or [o for o in bpy.context.scene.objects if o.type == "MESH"]
     else:
         empty_scene()
-        before = set(bpy.data.objects)
-        try:
-            with quiet_stdout():
-                _import(path, suffix)
-        except RuntimeError as error:
-            raise Refused(f"cannot read {os.path.basename(path)}: {_first_line(error)}") from None
-        objects = [o for o in bpy.data.objects if o not in before and o.type == "MESH"]
-        if suffix == ".obj" and objects:
-            _refuse_dropped_obj_vertices(path, objects)
+        objects = [o for o in import_mesh_file(path) if o.type == "MESH"]
     if not objects:
         raise Refused(f"{os.path.basename(path)} holds no mesh")
     select(objects)
     return objects
+
+
+def import_mesh_file(path):
+    """Import a mesh file into the current scene as :func:`load_meshes` does; the new objects."""
+    suffix = _checked_suffix(path)
+    if suffix == ".blend":
+        raise Refused(f"{os.path.basename(path)}: a .blend cannot be added to a scene; give a mesh file")
+    before = set(bpy.data.objects)
+    try:
+        with quiet_stdout():
+            _import(path, suffix)
+    except RuntimeError as error:
+        raise Refused(f"cannot read {os.path.basename(path)}: {_first_line(error)}") from None
+    objects = [o for o in bpy.data.objects if o not in before]
+    meshes = [o for o in objects if o.type == "MESH"]
+    if suffix == ".obj" and meshes:
+        _refuse_dropped_obj_vertices(path, meshes)
+    return objects
+
+
+def single_mesh(objects, path, role):
+    """The one mesh object of ``objects`` (imported from ``path``), or Refused saying ``role``."""
+    meshes = [o for o in objects if o.type == "MESH"]
+    if len(meshes) != 1:
+        raise Refused(f"{os.path.basename(path)} holds {len(meshes)} meshes; {role}")
+    return meshes[0]
+
+
+def _checked_suffix(path):
+    if not os.path.isfile(path):
+        raise Refused(f"no such file: {path}")
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in MESH_SUFFIXES:
+        raise Refused(f"unsupported file type '{suffix}' for {os.path.basename(path)} (use {', '.join(MESH_SUFFIXES)})")
+    return suffix
 
 
 def select(objects):
@@ -150,10 +172,7 @@ def load_parameterized(path, command, close_holes):
     from addon.blender import mesh_bridge
     from addon.operators.parameterize import SPHERE_ATTRIBUTE
 
-    objects = load_meshes(path)
-    if len(objects) != 1:
-        raise Refused(f"{os.path.basename(path)} holds {len(objects)} meshes; {command} takes one")
-    (obj,) = objects
+    obj = single_mesh(load_meshes(path), path, f"{command} takes one")
     if mesh_bridge.read_point_vectors(obj.data, SPHERE_ATTRIBUTE) is None:
         run_operator("parameterize", close_holes=close_holes, add_shape_key=False)
     return obj

@@ -66,16 +66,11 @@ def run(args):
     to_blend = args.out.lower().endswith(".blend")
     if not to_blend and os.path.exists(args.out) and not os.path.isdir(args.out):
         raise Refused(f"--out must be a folder or a .blend file, not {args.out}")
-    (obj,) = _single(scene.load_meshes(args.mesh), args.mesh)
+    obj = scene.single_mesh(scene.load_meshes(args.mesh), args.mesh, "deform takes one")
     n = len(obj.data.vertices)
     handles = read_indices(args.handles, n, "handles")
     roi = read_indices(args.roi, n, "region vertices") if args.roi else None
-    before = set(bpy.data.objects)
-    if not os.path.isfile(args.target):
-        raise Refused(f"no such file: {args.target}")
-    with scene.quiet_stdout():
-        scene._import(args.target, os.path.splitext(args.target)[1].lower())
-    (target,) = _single([o for o in bpy.data.objects if o not in before and o.type == "MESH"], args.target)
+    target = scene.single_mesh(scene.import_mesh_file(args.target), args.target, "the target must be one mesh")
     morph = args.target_handles is not None
     if not morph and len(target.data.vertices) != n:
         raise Refused(f"{os.path.basename(args.target)} has {len(target.data.vertices)} vertices, {os.path.basename(args.mesh)} "
@@ -121,9 +116,3 @@ def run(args):
         print(f"  layer {k} (t = {layer['t']:.3f}): feature alignment error {layer['feature_alignment_error']:.3g}, {extra}")
     print(f"-> {args.out}")
     return dict(report, command="deform", mesh=args.mesh, target=args.target, out=args.out)
-
-
-def _single(objects, path):
-    if len(objects) != 1:
-        raise Refused(f"{os.path.basename(path)} holds {len(objects)} meshes; deform takes one")
-    return objects

@@ -9,6 +9,7 @@ from .. import cli, scene
 from ..errors import Refused
 
 FRAME_SUFFIXES = (".obj", ".ply", ".off", ".stl")
+FRAME_ROLE = "a frame must be one mesh"
 
 
 def add_parser(sub):
@@ -55,16 +56,12 @@ def load_folder(folder):
     from addon.blender import mesh_bridge
 
     paths = frame_files(folder)
-    (obj,) = _single(scene.load_meshes(paths[0]), paths[0])
+    obj = scene.single_mesh(scene.load_meshes(paths[0]), paths[0], FRAME_ROLE)
     V0, F0 = mesh_bridge.mesh_arrays(obj)
     for k, path in enumerate(paths[1:], start=1):
-        before = set(bpy.data.objects)
-        with scene.quiet_stdout():
-            scene._import(path, os.path.splitext(path)[1].lower())
-        imported = [o for o in bpy.data.objects if o not in before]
+        imported = scene.import_mesh_file(path)
         try:
-            (frame,) = _single([o for o in imported if o.type == "MESH"], path)
-            V, F = mesh_bridge.mesh_arrays(frame)
+            V, F = mesh_bridge.mesh_arrays(scene.single_mesh(imported, path, FRAME_ROLE))
             if len(V) != len(V0) or not np.array_equal(F, F0):
                 raise Refused(f"{os.path.basename(path)} has {len(V)} vertices and {len(F)} triangles, the first "
                               f"frame {len(V0)} and {len(F0)}: a sequence needs the same connectivity in every frame")
@@ -78,12 +75,6 @@ def load_folder(folder):
     bpy.context.view_layer.update()
     scene.select([obj])
     return obj, len(paths)
-
-
-def _single(objects, path):
-    if len(objects) != 1:
-        raise Refused(f"{os.path.basename(path)} holds {len(objects)} meshes; a frame must be one mesh")
-    return objects
 
 
 def run(args):
@@ -106,7 +97,7 @@ def run(args):
             raise Refused("--animation needs a .blend source, not a folder of frames")
         obj, count = load_folder(args.source)
     elif args.source.lower().endswith(".blend"):
-        (obj,) = _single(scene.load_meshes(args.source)[:1], args.source)
+        obj = scene.load_meshes(args.source)[0]  # the .blend's active (or first) mesh
     else:
         raise Refused(f"{args.source} is neither a folder of frame files nor a .blend")
     from addon.blender import mesh_bridge

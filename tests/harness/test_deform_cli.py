@@ -73,3 +73,12 @@ def test_deform_harness_morphs_onto_other_connectivity(tmp_path, data):
                      "--handles", str(tmp_path / "f.txt"), "--target-handles", str(tmp_path / "t.txt"),
                      "-o", str(tmp_path / "out"))
     assert result.returncode == 2 and "feature pairs need the same count" in result.stderr
+
+
+def test_deform_target_goes_through_the_same_checks_as_any_mesh(tmp_path, data):
+    (tmp_path / "h.txt").write_text("1 2")
+    (tmp_path / "target.txt").write_text("not a mesh")
+    mesh = data("sequences", "cactus", "cactus0.ply")
+    result = harness("deform", mesh, "--target", str(tmp_path / "target.txt"), "--handles", str(tmp_path / "h.txt"),
+                     "-o", str(tmp_path / "o"))
+    assert result.returncode == 2 and "unsupported file type '.txt'" in result.stderr
