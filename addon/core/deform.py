@@ -59,7 +59,7 @@ class HandleDeformer:
         self.fixed = np.setdiff1d(np.arange(n), self.roi)
         self.editor = LaplacianEditor(self.V, F, np.concatenate([self.handles, self.fixed]))
         self.iterations = rotation_iterations
-        self.network, self.start, self.start_energies = None, "identity", None
+        self.network, self.start, self.start_energies, self._last_layer = None, "identity", None, None
         displacement = self.targets - self.V[self.handles]
         if units:
             train = (farthest_points(self.V[self.handles], MAX_TRAINING_POINTS)
@@ -71,17 +71,15 @@ class HandleDeformer:
             # identity start (decided once, on the last layer): with few scattered handles the
             # network can predict the motion between them worse than no guess at all.
             last = np.concatenate([self.targets, self.V[self.fixed]])
-            self.start = "network"
-            guided = self.editor.energy(self.editor.solve(last, self._guide(1.0, last), self.iterations))
-            plain = self.editor.energy(self.editor.solve(last, None, self.iterations))
-            self.start = "network" if guided <= plain else "identity"
-            self.start_energies = {"network": guided, "identity": plain}
+            solved = {"network": self.editor.solve(last, self._guide(1.0, last), self.iterations),
+                      "identity": self.editor.solve(last, None, self.iterations)}
+            self.start_energies = {start: self.editor.energy(X) for start, X in solved.items()}
+            self.start = min(self.start_energies, key=lambda start: (self.start_energies[start], start != "network"))
+            self._last_layer = solved[self.start]  # layer(1.0) is this solve again
         self.setup_seconds = time.perf_counter() - started
 
     def _guide(self, t, constrained_targets):
-        """The network's prediction at ``t``, bent to meet every constraint exactly (None: no guide)."""
-        if self.network is None or self.start != "network":
-            return None
+        """The network's prediction at ``t``, bent to meet every constraint exactly."""
         guide = self.V.copy()
         guide[self.roi] += t * self.prediction
         return guide + self.editor.interpolate(constrained_targets - guide[self.editor.constrained])
@@ -91,7 +89,11 @@ class HandleDeformer:
         started = time.perf_counter()
         handle_targets = self.V[self.handles] + t * (self.targets - self.V[self.handles])
         constrained_targets = np.concatenate([handle_targets, self.V[self.fixed]])
-        X = self.editor.solve(constrained_targets, self._guide(t, constrained_targets), self.iterations)
+        if t == 1.0 and self._last_layer is not None:
+            X = self._last_layer.copy()
+        else:
+            guide = self._guide(t, constrained_targets) if self.start == "network" else None
+            X = self.editor.solve(constrained_targets, guide, self.iterations)
         report = {"t": t, "seconds": time.perf_counter() - started, "start": self.start,
                   "feature_alignment_error": float(np.linalg.norm(X[self.handles] - handle_targets, axis=1).sum()),
                   "fixed_distortion": float(np.linalg.norm(X[self.fixed] - self.V[self.fixed], axis=1).max(initial=0.0))}
