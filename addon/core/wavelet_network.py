@@ -101,11 +101,6 @@ class WaveletNetwork:
         return np.hstack(blocks)
 
 
-def candidate_outputs(specs, Xs):
-    """Outputs (n, len(specs)) of units ``(family, t, d)`` at scaled inputs."""
-    return np.column_stack([_unit(f, (Xs - t) / d)[0] for f, t, d in specs]) if specs else np.zeros((len(Xs), 0))
-
-
 def candidate_library(Xs, families, dilations=DILATIONS, translations=MAX_TRANSLATIONS):
     """Candidate units (family, t, d) and their outputs (n, c) at scaled inputs ``Xs``."""
     centres = Xs[farthest_points(Xs, translations)]
