@@ -70,7 +70,10 @@ class WaveletNetwork:
 
     def __call__(self, X):
         """Outputs (n, m) at inputs ``X`` (n, k)."""
-        Xs = self.scaled(X)
+        return self.outputs(self.scaled(X))
+
+    def outputs(self, Xs):
+        """Outputs (n, m) at already scaled inputs."""
         return self.hidden(Xs)[0] @ self.W + Xs @ self.A + self.b
 
     def parameters(self):
@@ -153,7 +156,7 @@ def _validation_cost(network, held_out):
     if held_out is None:
         return 0.0
     Xv, Yv = held_out
-    return float(np.sum((network.hidden(Xv)[0] @ network.W + Xv @ network.A + network.b - Yv) ** 2))
+    return float(np.sum((network.outputs(Xv) - Yv) ** 2))
 
 
 def levenberg_marquardt(network, Xs, Y, iterations=60, tolerance=1e-7, held_out=None, patience=5):
@@ -164,7 +167,7 @@ def levenberg_marquardt(network, Xs, Y, iterations=60, tolerance=1e-7, held_out=
     """
     best, best_cost, since = network, _validation_cost(network, held_out), 0
     theta = network.parameters()
-    residual = (network.hidden(Xs)[0] @ network.W + Xs @ network.A + network.b - Y).ravel()
+    residual = (network.outputs(Xs) - Y).ravel()
     cost = float(residual @ residual)
     mu = 1e-3
     done = 0
@@ -181,7 +184,7 @@ def levenberg_marquardt(network, Xs, Y, iterations=60, tolerance=1e-7, held_out=
                 mu *= 10
                 continue
             trial = network.with_parameters(theta + step)
-            trial_residual = (trial.hidden(Xs)[0] @ trial.W + Xs @ trial.A + trial.b - Y).ravel()
+            trial_residual = (trial.outputs(Xs) - Y).ravel()
             trial_cost = float(trial_residual @ trial_residual)
             if np.isfinite(trial_cost) and trial_cost < cost:
                 gain = (cost - trial_cost) / max(cost, 1e-300)
@@ -247,7 +250,7 @@ def fit_network(X, Y, units=15, families=FAMILIES, iterations=60, holdout=0.0):
     def judged(network):  # the cost that picks prefixes and starts: held-out if any, else training
         if held_out is not None:
             return _validation_cost(network, held_out)
-        return float(np.sum((network.hidden(Xs)[0] @ network.W + Xs @ network.A + network.b - Ys) ** 2))
+        return float(np.sum((network.outputs(Xs) - Ys) ** 2))
 
     def selection(columns):
         chosen, left = orthogonal_least_squares(H[:, columns], Ys, linear, units)
