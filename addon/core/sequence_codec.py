@@ -206,7 +206,8 @@ class SequenceEncoder:
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.
 
         ``models``: {layer: model_layers.DeformModel} for layers stored as the handle edit that
-        made them (their rows of ``frames`` are only used to measure them).
+        made them (their rows of ``frames`` are only used to measure them). ``progress(fraction,
+        message)`` is called after each layer.
         """
         frames = np.asarray(frames, dtype=np.float64)
         if mode not in MODES:
@@ -251,7 +252,7 @@ class SequenceEncoder:
                 data += owv_stream.chunk("FRAM", payload)
                 infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data)))
             if progress:
-                progress(k + 1, len(frames))
+                progress((k + 1) / len(frames), f"layer {k + 1} of {len(frames)}")
         return EncodedSequence(bytes(data), header, infos, decoded)
 
     def _code_residual(self, k, intra, coefficients, prediction, target, step, image_ratios):
@@ -309,8 +310,15 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, **op
     (the finest step within it), by bisection on a log scale. Returns the EncodedSequence."""
     frames = np.asarray(frames, dtype=np.float64)
     T, n = frames.shape[:2]
+    report = options.pop("progress", None)
+    attempts = []
 
     def attempt(step):
+        attempts.append(step)
+        if report is not None:  # about iterations + 3 tries in all
+            options["progress"] = lambda fraction, message: report(
+                min((len(attempts) - 1 + fraction) / (iterations + 3), 0.99),
+                f"rate control, try {len(attempts)} (step {step:.3g}): {message}")
         encoded = encoder.encode(frames, step, **options)
         if psnr is not None:
             return encoded, sequence_errors(frames, encoded.decoded)["psnr"] >= psnr
@@ -411,7 +419,7 @@ def decode_sequence(data, progress=None):
         else:
             frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded)
         if progress:
-            progress(k + 1, len(frame_chunks))
+            progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
 
 

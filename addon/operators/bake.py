@@ -5,7 +5,7 @@ import json
 import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
 
-from . import common
+from . import common, jobs
 from .parameterize import SPHERE_ATTRIBUTE
 
 IMAGE_SIZES = tuple((str(n), f"{n} × {n}", f"Geometry image of {n}² samples") for n in (65, 129, 257, 513, 1025))
@@ -15,7 +15,7 @@ def image_name(obj):
     return f"OW GIM {obj.name}"
 
 
-class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.Operator):
+class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, jobs.JobOperator, bpy.types.Operator):
     """Bake each selected parameterized mesh into a float geometry image whose pixels are xyz positions"""
 
     bl_idname = "octawave.bake_geometry_image"
@@ -49,32 +49,47 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, bpy.types.O
     def poll(cls, context):
         return common.poll_parameterized(cls, context)
 
-    def execute(self, context):
+    def refusals(self):
+        from ..core.geometry_image import BakeError
+
+        return (ValueError, BakeError, OSError)
+
+    def tasks(self, context):
         from ..blender import mesh_bridge
-        from ..core.geometry_image import BakeError, bake_geometry_image
+        from ..core.geometry_image import bake_geometry_image
 
         size = int(self.size)
         if self.filepath and not self.filepath.lower().endswith(".exr"):
-            self.report({"ERROR"}, f"Save As must be an .exr file, not {self.filepath}")
-            return {"CANCELLED"}
+            raise ValueError(f"Save As must be an .exr file, not {self.filepath}")
         save_to = self.filepath if len(common.selected_meshes(context)) == 1 else ""
 
-        def work(obj, progress):
+        def prepare(obj):
             V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
-            result = bake_geometry_image(V_work, F_work, _sphere(obj, V_work, F_work), size, len(V))
-            _store(obj, result, self.add_preview, save_to)
-            if self.add_normals:
-                mesh_bridge.write_float_image(image_name(obj) + " Normals", size, result.normal_rgba())
-            if self.add_remesh:
-                write_remesh(context, obj, result)
-            return (f"{size}² geometry image, round trip {result.report['psnr']:.1f} dB psnr, "
-                    f"bake {1000 * result.report['bake_seconds']:.0f} ms")
+            S = _sphere(obj, V_work, F_work)
 
-        result = common.run_per_object(self, context, work, (ValueError, BakeError))
-        if "FINISHED" in result:
-            show_in_image_editor(context, bpy.data.images.get(image_name(context.active_object) + " Preview")
-                                 or bpy.data.images.get(image_name(context.active_object)))
-        return result
+            def compute(progress):
+                progress(0.0, f"baking {size}²")
+                result = bake_geometry_image(V_work, F_work, S, size, len(V))
+                remeshed = result.remesh() if self.add_remesh else None
+                return result, remeshed
+
+            def apply(computed):
+                result, remeshed = computed
+                _store(obj, result, self.add_preview, save_to)
+                if self.add_normals:
+                    mesh_bridge.write_float_image(image_name(obj) + " Normals", size, result.normal_rgba())
+                if remeshed is not None:
+                    write_remesh(context, obj, *remeshed)
+                return (f"{size}² geometry image, round trip {result.report['psnr']:.1f} dB psnr, "
+                        f"bake {1000 * result.report['bake_seconds']:.0f} ms")
+
+            return compute, apply
+
+        return common.tasks_per_object(self, context, prepare)
+
+    def after_finish(self, context):
+        name = image_name(context.active_object)
+        show_in_image_editor(context, bpy.data.images.get(name + " Preview") or bpy.data.images.get(name))
 
 
 def show_in_image_editor(context, image):
@@ -113,8 +128,8 @@ def remesh_name(obj):
     return f"{obj.name} GIM remesh"
 
 
-def write_remesh(context, obj, result):
-    """Create or replace the object ``<object> GIM remesh``, placed like ``obj``."""
+def write_remesh(context, obj, V, F):
+    """Create or replace the object ``<object> GIM remesh`` (vertices V, triangles F), placed like ``obj``."""
     from ..blender import mesh_bridge
 
     old = bpy.data.objects.get(remesh_name(obj))
@@ -122,7 +137,6 @@ def write_remesh(context, obj, result):
         mesh = old.data
         bpy.data.objects.remove(old)
         bpy.data.meshes.remove(mesh)
-    V, F = result.remesh()
     remeshed = mesh_bridge.new_mesh_object(context, remesh_name(obj), V, F)
     remeshed.matrix_world = obj.matrix_world
     remeshed["octawave_remesh_of"] = obj.name

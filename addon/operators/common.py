@@ -2,6 +2,8 @@
 
 from bpy.props import BoolProperty
 
+from .jobs import Task
+
 SPHERE_ATTRIBUTE = "octawave_sphere"  # the point attribute that holds the sphere map
 
 PARAMETERIZE_METHODS = (
@@ -69,64 +71,23 @@ def surface_arrays(obj, close_holes):
     return V, F, V_work, F_work
 
 
-class Progress:
-    """``window_manager.progress_*`` over several objects; a no-op without a window manager."""
-
-    def __init__(self, context, objects):
-        self.wm = context.window_manager
-        self.count = max(len(objects), 1)
-        self.index = 0
-        self.wm.progress_begin(0, 1000)
-
-    def object_done(self):
-        self.index += 1
-        self.update(0.0)
-
-    def update(self, fraction, message=None):
-        self.wm.progress_update(int(1000 * (self.index + min(max(fraction, 0.0), 1.0)) / self.count))
-
-    def end(self):
-        self.wm.progress_end()
+def tasks_per_object(operator, context, prepare):
+    """One :class:`jobs.Task` per selected mesh. ``prepare(obj) -> (compute, apply)`` reads the
+    object on the main thread; a refusal (one of ``operator.refusals()``) is reported naming the
+    object, which is then left alone while the others go on."""
+    tasks = []
+    for obj in selected_meshes(context):
+        try:
+            compute, apply = prepare(obj)
+        except operator.refusals() as error:
+            operator.report({"ERROR"}, f"{obj.name}: {error}")
+        else:
+            tasks.append(Task(obj.name, compute, apply))
+    return tasks
 
 
-def run_per_object(operator, context, work, refusals):
-    """Run ``work(obj, progress) -> message`` on each selected mesh, with a progress bar.
-
-    A refusal (one of the exception types ``refusals``) is reported as an error naming the
-    object and leaves that object untouched; the others go on. Returns the operator result:
-    FINISHED when at least one object was processed.
-    """
-    objects = selected_meshes(context)
-    progress = Progress(context, objects)
-    done = 0
-    try:
-        for obj in objects:
-            try:
-                message = work(obj, progress)
-            except refusals as error:
-                operator.report({"ERROR"}, f"{obj.name}: {error}")
-            else:
-                operator.report({"INFO"}, f"{obj.name}: {message}")
-                done += 1
-            progress.object_done()
-    finally:
-        progress.end()
-    return {"FINISHED"} if done else {"CANCELLED"}
-
-
-def run_on_active(operator, context, work, refusals, steps=1000):
-    """Run ``work(obj, window_manager) -> message`` on the active object inside a progress bar
-    of ``steps``. A refusal (one of ``refusals``) is reported as an error naming the object and
-    cancels; otherwise the message is reported and the operator finishes."""
+def task_on_active(context, prepare):
+    """The one task of an operator on the active object; a refusal in ``prepare`` refuses the run."""
     obj = context.active_object
-    wm = context.window_manager
-    wm.progress_begin(0, steps)
-    try:
-        message = work(obj, wm)
-    except refusals as error:
-        operator.report({"ERROR"}, f"{obj.name}: {error}")
-        return {"CANCELLED"}
-    finally:
-        wm.progress_end()
-    operator.report({"INFO"}, f"{obj.name}: {message}")
-    return {"FINISHED"}
+    compute, apply = prepare(obj)
+    return [Task(obj.name, compute, apply)]

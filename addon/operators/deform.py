@@ -7,7 +7,7 @@ import bpy
 import numpy as np
 from bpy.props import EnumProperty, FloatProperty, IntProperty, StringProperty
 
-from . import common
+from . import common, jobs
 
 DEFORM_PREFIX = "OW Deform "
 HANDLES_GROUP, ROI_GROUP, FEATURES_GROUP = "OW Handles", "OW ROI", "OW Features"
@@ -59,7 +59,7 @@ def handle_targets(context, obj, kind, name, handles):
     return V[handles]
 
 
-class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
+class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, jobs.JobOperator, bpy.types.Operator):
     """Move the 'OW Handles' vertices to their targets with a detail-preserving deformation, written as OW Deform shape keys"""
 
     bl_idname = "octawave.deform"
@@ -93,17 +93,16 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
             return False
         return True
 
-    def execute(self, context):
-        return common.run_on_active(self, context, lambda obj, wm: self._deform(context, obj, wm),
-                                    (DeformRefused, ValueError), steps=self.layers + 1)
+    def tasks(self, context):
+        return common.task_on_active(context, lambda obj: self._prepare(context, obj))
 
-    def _deform(self, context, obj, wm):
+    def _prepare(self, context, obj):
         from ..blender import mesh_bridge
         from ..core.deform import HandleDeformer
 
         V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
         if self.mode == "MORPH":
-            return self._morph(context, obj, V, F, V_work, F_work, wm)
+            return self._prepare_morph(context, obj, V, F, V_work, F_work)
         handles = mesh_bridge.vertex_group_members(obj, HANDLES_GROUP)
         if handles is None or len(handles) == 0:
             raise DeformRefused(f"the '{HANDLES_GROUP}' vertex group is {'missing' if handles is None else 'empty'}")
@@ -111,31 +110,38 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         if roi is not None and len(roi) == 0:
             raise DeformRefused(f"the '{ROI_GROUP}' vertex group is empty (delete it to grow the region from the handles)")
         targets = handle_targets(context, obj, self.target_kind, self.target_name, handles)
-        deformer = HandleDeformer(V, F, handles, targets, roi=roi, roi_radius=self.roi_radius, units=self.wavelets,
-                                  rotation_iterations=self.rotation_iterations)
-        layers, reports = self._layers(deformer, wm)
-        model = {"handles": handles.tolist(), "targets": np.asarray(targets).tolist(),
-                 "roi": None if roi is None else roi.tolist(), "roi_radius": self.roi_radius,
-                 "units": self.wavelets, "rotation_iterations": self.rotation_iterations}
-        write_layers(obj, layers, {"mode": "HANDLES", "handles": len(handles), "roi": len(deformer.roi),
-                                   "fixed": len(deformer.fixed), "setup_seconds": deformer.setup_seconds,
-                                   "network": deformer.network.report if deformer.network is not None else None,
-                                   "layers": reports, "model": model})
-        return (f"{self.layers} layers from {len(handles)} handles over {len(deformer.roi)} vertices; "
-                f"last layer {reports[-1]['seconds']:.2f} s")
 
-    def _layers(self, producer, wm):
+        def compute(progress):
+            progress(0.0, "wavelet network and factorization")
+            deformer = HandleDeformer(V, F, handles, targets, roi=roi, roi_radius=self.roi_radius,
+                                      units=self.wavelets, rotation_iterations=self.rotation_iterations)
+            return deformer, self._layers(deformer, progress)
+
+        def apply(result):
+            deformer, (layers, reports) = result
+            model = {"handles": handles.tolist(), "targets": np.asarray(targets).tolist(),
+                     "roi": None if roi is None else roi.tolist(), "roi_radius": self.roi_radius,
+                     "units": self.wavelets, "rotation_iterations": self.rotation_iterations}
+            write_layers(obj, layers, {"mode": "HANDLES", "handles": len(handles), "roi": len(deformer.roi),
+                                       "fixed": len(deformer.fixed), "setup_seconds": deformer.setup_seconds,
+                                       "network": deformer.network.report if deformer.network is not None else None,
+                                       "layers": reports, "model": model})
+            return (f"{self.layers} layers from {len(handles)} handles over {len(deformer.roi)} vertices; "
+                    f"last layer {reports[-1]['seconds']:.2f} s")
+
+        return compute, apply
+
+    def _layers(self, producer, progress):
         """Positions and reports of the layers ``t = 1/K … 1``, with the progress bar moving."""
-        wm.progress_update(1)
         layers, reports = [], []
         for k in range(1, self.layers + 1):
+            progress(k / (self.layers + 1), f"layer {k} of {self.layers}")
             X, report = producer.layer(k / self.layers)
             layers.append(X)
             reports.append(report)
-            wm.progress_update(k + 1)
         return layers, reports
 
-    def _morph(self, context, obj, V, F, V_work, F_work, wm):
+    def _prepare_morph(self, context, obj, V, F, V_work, F_work):
         from ..blender import mesh_bridge
         from ..core.morph import Morpher
         from .bake import _sphere
@@ -156,15 +162,24 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, bpy.types.Operator):
         _, _, V_t, F_t = common.surface_arrays(target, self.close_holes)
         S_t = _sphere(target, V_t, F_t)
         V_t = in_space_of(obj, target, V_t)
-        morpher = Morpher(V, F, S, V_t, F_t, S_t, features, target_features, units=self.wavelets,
-                          rotation_iterations=min(self.rotation_iterations, 10))
-        layers, reports = self._layers(morpher, wm)
-        write_layers(obj, layers, {"mode": "MORPH", "handles": len(features), "roi": len(V), "fixed": 0,
-                                   "setup_seconds": morpher.setup_seconds, "target": target.name,
-                                   "network": morpher.network.report if morpher.network is not None else None,
-                                   "layers": reports})
-        return (f"{self.layers} layers morphing onto {target.name} from {len(features)} feature pairs; "
-                f"network alignment error {reports[-1]['network_alignment_error']:.3g}")
+        target_name = target.name
+
+        def compute(progress):
+            progress(0.0, "feature alignment and target geometry image")
+            morpher = Morpher(V, F, S, V_t, F_t, S_t, features, target_features, units=self.wavelets,
+                              rotation_iterations=min(self.rotation_iterations, 10))
+            return morpher, self._layers(morpher, progress)
+
+        def apply(result):
+            morpher, (layers, reports) = result
+            write_layers(obj, layers, {"mode": "MORPH", "handles": len(features), "roi": len(V), "fixed": 0,
+                                       "setup_seconds": morpher.setup_seconds, "target": target_name,
+                                       "network": morpher.network.report if morpher.network is not None else None,
+                                       "layers": reports})
+            return (f"{self.layers} layers morphing onto {target_name} from {len(features)} feature pairs; "
+                    f"network alignment error {reports[-1]['network_alignment_error']:.3g}")
+
+        return compute, apply
 
 
 def write_layers(obj, layers, report):

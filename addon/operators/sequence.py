@@ -6,7 +6,7 @@ import json
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
-from . import common
+from . import common, jobs
 from .bake import IMAGE_SIZES, _sphere
 from .compress import write_atomically
 
@@ -163,7 +163,7 @@ def result_object(context, obj, to_copy):
     return copy
 
 
-class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Operator):
+class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOperator, bpy.types.Operator):
     """Compress the active mesh's shape keys or animation into one .owv stream against its sphere map, and decode it back as keyframed OW Frame shape keys"""
 
     bl_idname = "octawave.compress_sequence"
@@ -196,21 +196,17 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Ope
     def poll(cls, context):
         return common.poll_parameterized(cls, context)
 
-    def execute(self, context):
+    def refusals(self):
+        return (SequenceRefused, ValueError, OSError)
+
+    def tasks(self, context):
         if self.filepath and not self.filepath.lower().endswith(".owv"):
-            self.report({"ERROR"}, f"the stream must be saved as .owv, not {self.filepath}")
-            return {"CANCELLED"}
-        obj = context.active_object
+            raise ValueError(f"the stream must be saved as .owv, not {self.filepath}")
         if self.source == "ANIMATION" and not self.to_copy:
-            self.report({"ERROR"}, f"{obj.name}: an animated object deforms on its own; write the keys to a copy")
-            return {"CANCELLED"}
+            raise SequenceRefused("an animated object deforms on its own; write the keys to a copy")
+        return common.task_on_active(context, lambda obj: self._prepare(context, obj))
 
-        def work(obj, wm):
-            return self._compress(context, obj, lambda fraction: wm.progress_update(int(1000 * min(fraction, 1.0))))
-
-        return common.run_on_active(self, context, work, (SequenceRefused, ValueError, OSError))
-
-    def _compress(self, context, obj, progress):
+    def _prepare(self, context, obj):
         from ..core.sequence import compress_sequence, sequence_encoder
 
         V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
@@ -226,25 +222,32 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, bpy.types.Ope
             if last < first:
                 raise SequenceRefused(f"the frame range {first}..{last} is empty")
             frames, frame_start = animation_layers(context, obj, first, last, len(V), F), first
-        encoder = sequence_encoder(V_work, F_work, _sphere(obj, V_work, F_work), len(V),
-                                   None if self.size == "AUTO" else int(self.size))
-        encoded, report = compress_sequence(
-            encoder, frames, psnr=self.target_psnr if self.target == "PSNR" else None,
-            bpvf=self.target_bpvf if self.target == "BPVF" else None, mode=self.mode,
-            key_interval=self.key_interval, frame_start=frame_start, fps=scene.render.fps / scene.render.fps_base,
-            progress=lambda done, total: progress(0.9 * done / total), models=models)
+        S = _sphere(obj, V_work, F_work)
+        fps = scene.render.fps / scene.render.fps_base
         path = bpy.path.abspath(self.filepath) if self.filepath else ""
-        if path:
-            write_atomically(path, encoded.data)
-        progress(0.95)
-        target = result_object(context, obj, self.to_copy)
-        write_frame_keys(target, encoded.decoded, frame_start)  # exactly what a reader of the stream gets
-        report.update(source=self.source, filepath=path, object=target.name)
-        text = json.dumps(report)
-        obj.octawave.sequence_json = text
-        target.octawave.sequence_json = text
-        return (f"{report['layers_count']} layers, {report['bytes']} bytes ({report['bpvf']:.2f} bpvf), "
-                f"psnr {report['psnr']:.1f} dB, KG {report['kg_error']:.3f} %")
+
+        def compute(progress):
+            progress(0.0, "parameterization matrices")
+            encoder = sequence_encoder(V_work, F_work, S, len(V), None if self.size == "AUTO" else int(self.size))
+            return compress_sequence(
+                encoder, frames, psnr=self.target_psnr if self.target == "PSNR" else None,
+                bpvf=self.target_bpvf if self.target == "BPVF" else None, mode=self.mode,
+                key_interval=self.key_interval, frame_start=frame_start, fps=fps, models=models, progress=progress)
+
+        def apply(result):
+            encoded, report = result
+            if path:
+                write_atomically(path, encoded.data)
+            target = result_object(context, obj, self.to_copy)
+            write_frame_keys(target, encoded.decoded, frame_start)  # exactly what a reader of the stream gets
+            report.update(source=self.source, filepath=path, object=target.name)
+            text = json.dumps(report)
+            obj.octawave.sequence_json = text
+            target.octawave.sequence_json = text
+            return (f"{report['layers_count']} layers, {report['bytes']} bytes ({report['bpvf']:.2f} bpvf), "
+                    f"psnr {report['psnr']:.1f} dB, KG {report['kg_error']:.3f} %")
+
+        return compute, apply
 
 
 def import_sequence(context, name, data):

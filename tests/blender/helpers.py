@@ -15,11 +15,17 @@ def mesh_object(V, F, name="Mesh"):
     return obj
 
 
-def fingerprint():
-    """Hash of everything an OctaWave operator could change: meshes, keys, attributes, images."""
+REPORTS = ("validation", "parameterization", "geometry_image", "compression", "deformation", "sequence")
+
+
+def fingerprint(reports=False):
+    """Hash of everything an OctaWave operator could change: meshes, keys, attributes, images
+    (and with ``reports``, the stored OctaWave reports of every object)."""
     digest = hashlib.sha256()
     for obj in sorted(bpy.data.objects, key=lambda o: o.name):
         digest.update(f"object {obj.name} {obj.type} {tuple(obj.matrix_world.col[3])}".encode())
+        for report in REPORTS if reports else ():
+            digest.update(getattr(obj.octawave, f"{report}_json").encode())
     for mesh in sorted(bpy.data.meshes, key=lambda m: m.name):
         digest.update(mesh.name.encode())
         digest.update(mesh_bridge.vertex_positions(mesh).tobytes())
