@@ -1,8 +1,8 @@
 """OctaWave: multi-layer wavelet compression of deforming meshes."""
 
-from . import operators, ui
+from . import operators, preferences, ui
 
-_modules = (ui.properties, operators, ui)
+_modules = (ui.properties, operators, preferences, ui)
 
 
 def register():

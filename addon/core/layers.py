@@ -23,7 +23,8 @@ def _layer_figures(V, F, R, positions, prefix_bytes, size, samples):
 
 
 def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=compress.DEFAULT_QUANT_BITS,
-                     self_contained=False, target_bpv=None, target_psnr=None, samples=100_000, n_original=None):
+                     self_contained=False, target_bpv=None, target_psnr=None, samples=100_000, n_original=None,
+                     wavelet=wavelet_codec.WAVELET, progress=None):
     """Bake, wavelet-code and measure a mesh with sphere map ``S``.
 
     Parameters
@@ -34,6 +35,8 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
     target_bpv, target_psnr : one layer with the most coefficients under the rate, or the
         fewest reaching the psnr (at the original vertices)
     samples : area-uniform samples per surface for the remesh error (0 skips it)
+    wavelet : PyWavelets name of the transform's wavelet
+    progress : callable(fraction, message) or None, called before each stage
 
     Returns
     -------
@@ -42,19 +45,24 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
         psnr, surface_rms_over_d, surface_hausdorff_over_d, surface_psnr
     vertices : list of (n_original, 3) each decoded layer read back at the user's vertices
     """
+    notify = progress or (lambda fraction, message: None)
     k = len(V) if n_original is None else n_original
+    notify(0.0, f"baking {size}²")
     image = bake_geometry_image(V, F, S, size, k).positions
     R = readback_matrix(S[:k], size)
     mesh = (F, sphere_to_square(S[:k])) if self_contained else None
     V_user = V[:k]
+    notify(0.1, "wavelet coding")
     if target_bpv is not None or target_psnr is not None:
-        counts = [_count_for_target(V_user, image, size, quant_bits, mesh, R, target_bpv, target_psnr)]
-        encoded = compress.encode(V_user, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=counts)
+        counts = [_count_for_target(V_user, image, size, quant_bits, mesh, R, target_bpv, target_psnr, wavelet)]
+        encoded = compress.encode(V_user, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=counts,
+                                  wavelet=wavelet)
     else:
-        encoded = compress.encode(V_user, image, size, keep=keep, quant_bits=quant_bits, mesh=mesh)
+        encoded = compress.encode(V_user, image, size, keep=keep, quant_bits=quant_bits, mesh=mesh, wavelet=wavelet)
     decoded = compress.decode(encoded.data, all_layers=True)
     layers = []
     for index, (end, positions) in enumerate(zip(encoded.layer_ends, decoded.layer_positions)):
+        notify(0.2 + 0.8 * index / len(encoded.layer_ends), f"measuring layer {index + 1} of {len(encoded.layer_ends)}")
         figures = _layer_figures(V_user, F if k == len(V) else None, R, positions, end, size,
                                  samples if k == len(V) else 0)
         figures["keep"] = encoded.header.keep[index] if target_bpv is None and target_psnr is None else None
@@ -64,15 +72,16 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
     return encoded, layers, [R @ positions for positions in decoded.layer_positions]
 
 
-def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_psnr):
+def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_psnr, wavelet):
     """Binary search over the number of kept coefficients for a rate or quality target."""
-    lay = wavelet_codec.layout(size)
+    lay = wavelet_codec.layout(size, wavelet)
     centre, step = compress.quantizer(V, quant_bits)
     q, order = wavelet_codec.ranked_quantized(wavelet_codec.analyze(image, lay, centre), step)
 
     def meets(count):
         if target_bpv is not None:
-            data = compress.encode(V, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=[count]).data
+            data = compress.encode(V, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=[count],
+                                   wavelet=wavelet).data
             return bits_per_vertex(len(data), len(V)) <= target_bpv
         vector = np.zeros(lay.count)
         vector[order[:count]] = q[order[:count]] * step

@@ -6,10 +6,16 @@ import os
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
-from . import common
+from . import common, jobs
 from .bake import IMAGE_SIZES, _sphere
 
 LOD_PREFIX = "OW LOD "
+WAVELETS = (
+    ("bior4.4", "CDF 9/7 (bior4.4)", "Biorthogonal 9/7-tap wavelet of JPEG 2000: the best rate for smooth surfaces (default)"),
+    ("bior2.2", "CDF 5/3 (bior2.2)", "Short biorthogonal 5/3-tap wavelet: sharper features, slightly more bytes on smooth ones"),
+    ("bior6.8", "Biorthogonal 6.8", "Longer, smoother biorthogonal wavelet: for very smooth, dense surfaces"),
+    ("sym8", "Symlet 8", "Near-symmetric orthogonal wavelet, 16 taps"),
+)
 
 
 def parse_keep(text):
@@ -45,7 +51,7 @@ def replace_lod_keys(obj, layers, positions):
         mesh_bridge.write_shape_key(obj, LOD_PREFIX + layer["label"], V)
 
 
-class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
+class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, jobs.JobOperator, bpy.types.Operator):
     """Compress each selected parameterized mesh into progressive wavelet layers, written as LOD shape keys and an .owv stream"""
 
     bl_idname = "octawave.compress"
@@ -63,6 +69,8 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
                               description="When above 0: one layer with the most coefficients within this many bits per vertex")
     target_psnr: FloatProperty(name="Target PSNR (dB)", default=0.0, min=0.0,
                                description="When above 0: one layer with the fewest coefficients reaching this psnr")
+    wavelet: EnumProperty(name="Wavelet", items=WAVELETS, default="bior4.4",
+                          description="Mother wavelet of the 2D transform of the geometry image")
     quant_bits: IntProperty(name="Quantizer Bits", default=12, min=4, max=30,
                             description="Quantizer step is the bounding-box diagonal divided by 2 to this power")
     self_contained: BoolProperty(name="Self-Contained", default=False,
@@ -79,44 +87,51 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, bpy.types.Operator):
             self.filepath = "untitled.owv"
             context.window_manager.fileselect_add(self)
             return {"RUNNING_MODAL"}
-        return self.execute(context)
+        return jobs.JobOperator.invoke(self, context, event)
 
-    def execute(self, context):
+    def refusals(self):
         from ..core.geometry_image import BakeError
+
+        return (ValueError, BakeError, OSError)
+
+    def tasks(self, context):
         from ..core.layers import compress_surface
 
-        try:
-            keep = parse_keep(self.keep)
-        except ValueError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
+        keep = parse_keep(self.keep)
         if self.filepath and not self.filepath.lower().endswith(".owv"):
-            self.report({"ERROR"}, f"the stream must be saved as .owv, not {self.filepath}")
-            return {"CANCELLED"}
+            raise ValueError(f"the stream must be saved as .owv, not {self.filepath}")
         size = int(self.size)
         save_to = bpy.path.abspath(self.filepath) if self.filepath and len(common.selected_meshes(context)) == 1 else ""
 
-        def work(obj, progress):
+        def prepare(obj):
             V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
             S = _sphere(obj, V_work, F_work)
-            encoded, layers, vertices = compress_surface(
-                V_work, F_work, S, size, keep=keep, quant_bits=self.quant_bits, self_contained=self.self_contained,
-                target_bpv=self.target_bpv or None, target_psnr=self.target_psnr or None,
-                samples=100_000 if self.measure_surface else 0, n_original=len(V))
-            for layer in layers:
-                layer["label"] = (f"{layer['keep']:g}%" if layer["keep"] is not None
-                                  else f"{layer['bpv']:.1f} bpv" if self.target_bpv else f"{layer['psnr']:.1f} dB")
-            if save_to:
-                write_atomically(save_to, encoded.data)
-            replace_lod_keys(obj, layers, vertices)
-            obj.octawave.compression_json = json.dumps(
-                {"size": size, "stream_bytes": len(encoded.data), "filepath": save_to, "layers": layers,
-                 "self_contained": self.self_contained})
-            last = layers[-1]
-            return (f"{len(layers)} layers, {len(encoded.data)} bytes; last layer {last['bpv']:.1f} bpv, "
-                    f"{last['psnr']:.1f} dB psnr")
 
-        return common.run_per_object(self, context, work, (ValueError, BakeError, OSError))
+            def compute(progress):
+                return compress_surface(
+                    V_work, F_work, S, size, keep=keep, quant_bits=self.quant_bits, self_contained=self.self_contained,
+                    target_bpv=self.target_bpv or None, target_psnr=self.target_psnr or None,
+                    samples=100_000 if self.measure_surface else 0, n_original=len(V), wavelet=self.wavelet,
+                    progress=progress)
+
+            def apply(result):
+                encoded, layers, vertices = result
+                for layer in layers:
+                    layer["label"] = (f"{layer['keep']:g}%" if layer["keep"] is not None
+                                      else f"{layer['bpv']:.1f} bpv" if self.target_bpv else f"{layer['psnr']:.1f} dB")
+                if save_to:
+                    write_atomically(save_to, encoded.data)
+                replace_lod_keys(obj, layers, vertices)
+                obj.octawave.compression_json = json.dumps(
+                    {"size": size, "stream_bytes": len(encoded.data), "filepath": save_to, "layers": layers,
+                     "self_contained": self.self_contained})
+                last = layers[-1]
+                return (f"{len(layers)} layers, {len(encoded.data)} bytes; last layer {last['bpv']:.1f} bpv, "
+                        f"{last['psnr']:.1f} dB psnr")
+
+            return compute, apply
+
+        return common.tasks_per_object(self, context, prepare)
 
 
 class OCTAWAVE_OT_import_owv(bpy.types.Operator):

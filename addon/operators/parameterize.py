@@ -5,13 +5,13 @@ import json
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
-from . import common
+from . import common, jobs
 
 SPHERE_ATTRIBUTE = common.SPHERE_ATTRIBUTE
 SPHERE_KEY = "OW Sphere"
 
 
-class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, bpy.types.Operator):
+class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, jobs.JobOperator, bpy.types.Operator):
     """Map each selected closed genus-0 mesh onto the unit sphere with low angle and area distortion"""
 
     bl_idname = "octawave.parameterize"
@@ -33,19 +33,54 @@ class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, bpy.types.Operator
         default=True,
     )
 
-    def execute(self, context):
-        from ..core.parameterize import ParameterizationError, parameterize
-        from ..core.validate import MeshRefused
+    def refusals(self):
+        from ..core.parameterize import ParameterizationError
 
-        def work(obj, progress):
+        return (ValueError, ParameterizationError)
+
+    def tasks(self, context):
+        from .. import preferences
+
+        prefs = preferences.get(context)
+        folder = preferences.cache_directory(prefs) if prefs.use_cache else None
+
+        def prepare(obj):
             V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
-            S, report = parameterize(V_work, F_work, method=self.method, max_iterations=self.iterations,
-                                     progress=progress.update)
-            write_sphere(obj, V, S[:len(V)], report, self.add_shape_key)
-            return (f"{report['flips']} flipped triangles, {100 * report['within_4x']:.1f}% within 4× area, "
-                    f"angle distortion {report['angle_distortion_mean_deg']:.1f}°, {report['seconds']:.2f} s")
 
-        return common.run_per_object(self, context, work, (MeshRefused, ParameterizationError))
+            def compute(progress):
+                return cached_parameterization(V_work, F_work, self.method, self.iterations, folder, progress)
+
+            def apply(result):
+                S, report = result
+                write_sphere(obj, V, S[:len(V)], report, self.add_shape_key)
+                how = "read from the cache" if report.get("cached") else f"{report['seconds']:.2f} s"
+                return (f"{report['flips']} flipped triangles, {100 * report['within_4x']:.1f}% within 4× area, "
+                        f"angle distortion {report['angle_distortion_mean_deg']:.1f}°, {how}")
+
+            return compute, apply
+
+        return common.tasks_per_object(self, context, prepare)
+
+
+def cached_parameterization(V, F, method, iterations, folder, progress):
+    """``parameterize`` through the sphere-map cache in ``folder`` (None: no cache). A cache that
+    cannot be written is noted in the report; it never fails the parameterization."""
+    from ..core.parameterize import parameterize
+    from ..core.sphere_cache import SphereCache, cache_key
+
+    if folder is None:
+        return parameterize(V, F, method=method, max_iterations=iterations, progress=progress)
+    cache, key = SphereCache(folder), cache_key(V, F, method=method, iterations=iterations)
+    hit = cache.load(key, len(V))
+    if hit is not None:
+        progress(1.0, "read from the cache")
+        return hit[0], dict(hit[1], cached=True)
+    S, report = parameterize(V, F, method=method, max_iterations=iterations, progress=progress)
+    try:
+        cache.store(key, S, {k: v for k, v in report.items() if not k.endswith("_history")})
+    except OSError as error:
+        report["cache_error"] = str(error)
+    return S, report
 
 
 def write_sphere(obj, V, S, report, add_shape_key):

@@ -59,11 +59,13 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         box.label(text="4. Compress", icon="MOD_DECIM")
         box.prop(settings, "image_size")
         box.prop(settings, "compress_keep")
+        box.prop(settings, "compress_wavelet")
         box.prop(settings, "compress_self_contained")
         op = box.operator("octawave.compress", icon="EXPORT")
         op.size = settings.image_size
         op.keep = settings.compress_keep
         op.self_contained = settings.compress_self_contained
+        op.wavelet = settings.compress_wavelet
         op.close_holes = settings.close_holes
         report = stored_report(obj, "compression") if obj is not None and obj.type == "MESH" else None
         if report is not None:

@@ -7,6 +7,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 from ..operators.bake import IMAGE_SIZES
 from ..operators.common import PARAMETERIZE_METHODS
+from ..operators.compress import WAVELETS
 from ..operators.deform import MODES as DEFORM_MODES, TARGET_KINDS as DEFORM_TARGETS
 from ..operators.sequence import MODES as SEQUENCE_MODES, SOURCES as SEQUENCE_SOURCES
 
@@ -82,6 +83,10 @@ def apply_preset(settings, context):
 class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
     """Scene-wide settings that the panel passes to the operators."""
 
+    initialized: BoolProperty(
+        name="Initialized", default=False, options={"HIDDEN"},
+        description="Set once the scene took the defaults from the add-on's preferences",
+    )
     preset: EnumProperty(
         name="Preset", description="Set the image size, compression layers and sequence quality together",
         items=PRESETS, default="BALANCED", update=apply_preset,
@@ -127,6 +132,10 @@ class OCTAWAVE_PG_settings(bpy.types.PropertyGroup):
     compress_keep: StringProperty(
         name="Layers (%)", default="2,5,10,20",
         description="Kept percentage of wavelet coefficients per layer, comma-separated, increasing",
+    )
+    compress_wavelet: EnumProperty(
+        name="Wavelet", description="Mother wavelet of the 2D transform of the geometry image", items=WAVELETS,
+        default="bior4.4",
     )
     compress_self_contained: BoolProperty(
         name="Self-Contained",

@@ -2,7 +2,7 @@
 
 import os
 
-from addon.operators.compress import parse_keep
+from addon.operators.compress import WAVELETS, parse_keep
 from addon.ui.properties import stored_report
 
 from .. import cli, scene
@@ -22,6 +22,8 @@ def add_parser(sub):
     target.add_argument("--bpv", type=float, help="one layer with the most coefficients within this rate (bits per vertex)")
     target.add_argument("--psnr", type=float, help="one layer with the fewest coefficients reaching this psnr (dB)")
     parser.add_argument("--size", type=int, default=257, help=f"geometry image side, one of {', '.join(map(str, SIZES))}")
+    parser.add_argument("--wavelet", default="bior4.4", choices=[w[0] for w in WAVELETS],
+                        help="mother wavelet of the 2D transform (default bior4.4, CDF 9/7)")
     parser.add_argument("--quant-bits", type=int, default=12, help="quantizer step = bounding-box diagonal / 2^bits (default 12)")
     parser.add_argument("--self-contained", action="store_true",
                         help="also store connectivity and unfolded vertex positions, so decode needs no .blend")
@@ -49,7 +51,7 @@ def run(args):
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     scene.run_operator("compress", filepath=os.path.abspath(args.out), size=str(args.size),
                        keep=",".join(f"{k:g}" for k in keep), target_bpv=args.bpv or 0.0,
-                       target_psnr=args.psnr or 0.0, quant_bits=args.quant_bits,
+                       target_psnr=args.psnr or 0.0, quant_bits=args.quant_bits, wavelet=args.wavelet,
                        self_contained=args.self_contained, measure_surface=not args.no_surface_error,
                        close_holes=args.close_holes)
     report = stored_report(obj, "compression")

@@ -1,0 +1,113 @@
+"""A disk cache of sphere maps: parameterizing the same surface with the same settings again
+(another copy of a mesh, a batch re-run, a reverted edit) reads the map instead of optimizing.
+
+Entries are keyed by a hash of the working surface (vertices, faces), the settings and the
+source of the parameterization code itself, so any change to the algorithm misses. Files are
+treated as untrusted: a cached map must have the right shape, be finite and lie on the unit
+sphere, or it is ignored (and replaced by the next store).
+"""
+
+import hashlib
+import io
+import json
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+_CODE = ("parameterize.py", "spherical_init.py", "trust_region.py", "distortion_energy.py", "sphere_quality.py",
+         "vector.py")
+MAX_BYTES = 512 * 2 ** 20  # the oldest entries go once the folder holds more than this
+
+
+def _code_digest():
+    digest = hashlib.sha256()
+    here = Path(__file__).parent
+    for name in _CODE:
+        digest.update((here / name).read_bytes())
+    return digest.hexdigest()
+
+
+CODE_DIGEST = _code_digest()
+
+
+def cache_key(V, F, **settings):
+    """Hex key of a parameterization of ``V`` (n, 3), ``F`` (m, 3) with ``settings``."""
+    digest = hashlib.sha256(CODE_DIGEST.encode())
+    digest.update(np.ascontiguousarray(V, dtype="<f8").tobytes())
+    digest.update(np.ascontiguousarray(F, dtype="<i8").tobytes())
+    digest.update(json.dumps(settings, sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+class SphereCache:
+    """Sphere maps in ``directory`` (created when first stored to), one ``.npz`` per key."""
+
+    def __init__(self, directory, max_bytes=MAX_BYTES):
+        self.directory = Path(directory)
+        self.max_bytes = max_bytes
+
+    def _path(self, key):
+        return self.directory / f"sphere-{key}.npz"
+
+    def load(self, key, n):
+        """``(S (n, 3), report dict)`` stored under ``key``, or None (missing or unusable)."""
+        path = self._path(key)
+        limit = 24 * n + 2 ** 20  # what a map of n vertices and its report can take
+        try:
+            with zipfile.ZipFile(path) as archive:
+                members = {info.filename: info for info in archive.infolist()}
+                if set(members) != {"sphere.npy", "report.npy"} or any(i.file_size > limit for i in members.values()):
+                    return None
+                S = np.load(io.BytesIO(archive.read("sphere.npy")), allow_pickle=False)
+                report = json.loads(np.load(io.BytesIO(archive.read("report.npy")), allow_pickle=False).tobytes())
+        except Exception:  # noqa: BLE001 - whatever is wrong with a cache file, it is a miss
+            return None
+        if (S.shape != (n, 3) or S.dtype != np.float64 or not np.isfinite(S).all()
+                or np.abs(np.linalg.norm(S, axis=1) - 1.0).max() > 1e-9 or not isinstance(report, dict)):
+            return None
+        os.utime(path)  # recently used: pruned last
+        return S, report
+
+    def store(self, key, S, report):
+        """Save a map (atomically), then prune the oldest entries beyond ``max_bytes``."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        buffer = io.BytesIO()
+        np.savez(buffer, sphere=np.asarray(S, dtype=np.float64),
+                 report=np.frombuffer(json.dumps(report).encode(), dtype=np.uint8))
+        path = self._path(key)
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        try:
+            temporary.write_bytes(buffer.getvalue())
+            os.replace(temporary, path)
+        finally:
+            temporary.unlink(missing_ok=True)
+        self.prune()
+
+    def entries(self):
+        """The cached files, oldest use first."""
+        try:
+            files = [p for p in self.directory.glob("sphere-*.npz") if p.is_file()]
+        except OSError:
+            return []
+        return sorted(files, key=lambda p: p.stat().st_mtime)
+
+    def size(self):
+        return sum(p.stat().st_size for p in self.entries())
+
+    def prune(self):
+        files = self.entries()
+        total = sum(p.stat().st_size for p in files)
+        for path in files:
+            if total <= self.max_bytes:
+                break
+            total -= path.stat().st_size
+            path.unlink(missing_ok=True)
+
+    def clear(self):
+        """Remove every cached map; returns how many."""
+        files = self.entries()
+        for path in files:
+            path.unlink(missing_ok=True)
+        return len(files)
