@@ -20,7 +20,7 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, jobs.JobOpe
 
     bl_idname = "octawave.bake_geometry_image"
     bl_label = "Bake Geometry Image"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"REGISTER", "UNDO", "PRESET"}
 
     size: EnumProperty(name="Size", description="Side of the square geometry image, 2^k + 1 pixels",
                        items=IMAGE_SIZES, default="257")

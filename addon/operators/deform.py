@@ -64,7 +64,7 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, jobs.JobOperator, bpy.ty
 
     bl_idname = "octawave.deform"
     bl_label = "Deform"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"REGISTER", "UNDO", "PRESET"}
 
     mode: EnumProperty(name="Mode", items=MODES, default="HANDLES", description="What drives the deformation")
     target_kind: EnumProperty(name="Target", items=TARGET_KINDS, default="SHAPE_KEY",

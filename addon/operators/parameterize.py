@@ -16,7 +16,7 @@ class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, jobs.JobOperator, 
 
     bl_idname = "octawave.parameterize"
     bl_label = "Parameterize on Sphere"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"REGISTER", "UNDO", "PRESET"}
 
     method: EnumProperty(
         name="Method",

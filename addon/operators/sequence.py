@@ -8,7 +8,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 
 from . import common, jobs
 from .bake import IMAGE_SIZES, _sphere
-from .compress import write_atomically
+from ..core.atomic_file import write_atomically
 
 FRAME_PREFIX = "OW Frame "
 SOURCES = (
@@ -168,7 +168,7 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
 
     bl_idname = "octawave.compress_sequence"
     bl_label = "Compress Sequence"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"REGISTER", "UNDO", "PRESET"}
 
     filepath: StringProperty(name="File", description="Where to save the .owv stream (empty: shape keys only)",
                              default="", subtype="FILE_PATH", options={"SKIP_SAVE"})

@@ -138,3 +138,9 @@ def test_every_property_has_a_description(scene):
     missing = [f"{cls}.{name}" for cls, name, keywords in declared
                if "HIDDEN" not in keywords.get("options", ()) and not keywords.get("description", "").strip()]
     assert missing == []
+
+
+def test_long_operators_offer_presets_and_undo(scene):
+    classes = {cls.bl_idname: cls for cls in octawave_classes() if hasattr(cls, "bl_idname")}
+    for name in ("parameterize", "bake_geometry_image", "compress", "deform", "compress_sequence"):
+        assert {"REGISTER", "UNDO", "PRESET"} <= classes[f"octawave.{name}"].bl_options, name
