@@ -11,9 +11,9 @@ EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 2
 
 
 def _commands():
-    from .commands import bake, batch, compress, decode, deform, demo, export, info, parameterize, sequence
+    from .commands import bake, batch, compress, decode, deform, demo, export, figures, info, parameterize, sequence
 
-    return (info, parameterize, bake, compress, decode, deform, sequence, export, batch, demo)
+    return (info, parameterize, bake, compress, decode, deform, sequence, export, batch, demo, figures)
 
 
 def build_parser():
@@ -40,16 +40,13 @@ def add_report_option(parser):
 
 
 def write_report(path, report):
-    """Write ``report`` as JSON through a temporary file, so a failed write leaves no half file."""
+    """Write ``report`` as JSON, atomically (a failed write leaves no half file)."""
+    from addon.core.atomic_file import write_atomically
+
     if not path:
         return
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    temporary = f"{path}.tmp{os.getpid()}"
-    with open(temporary, "w", encoding="utf-8") as handle:
-        json.dump(report, handle, indent=2, sort_keys=True)
-        handle.write("\n")
-    os.replace(temporary, path)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    write_atomically(path, (json.dumps(report, indent=2, sort_keys=True) + "\n").encode())
 
 
 def main(argv=None):

@@ -1,8 +1,11 @@
 """Plain-text mesh files that Blender has no importer for (OFF) and exact OBJ output."""
 
+import io
 import os
 
 import numpy as np
+
+from .atomic_file import write_atomically
 
 
 class MeshFileError(ValueError):
@@ -68,8 +71,9 @@ def write_obj(path, V, F, header=None):
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
-    with open(path, "w", encoding="utf-8", newline="\n") as handle:
-        if header:
-            handle.write(f"# {header}\n")
-        np.savetxt(handle, V, fmt="v %.9g %.9g %.9g")
-        np.savetxt(handle, F + 1, fmt="f %d %d %d")
+    text = io.StringIO(newline="\n")
+    if header:
+        text.write(f"# {header}\n")
+    np.savetxt(text, V, fmt="v %.9g %.9g %.9g")
+    np.savetxt(text, F + 1, fmt="f %d %d %d")
+    write_atomically(path, text.getvalue().encode("utf-8"))

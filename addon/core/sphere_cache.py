@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic_file import write_atomically
+
 _CODE = ("parameterize.py", "spherical_init.py", "trust_region.py", "distortion_energy.py", "sphere_quality.py",
          "vector.py")
 MAX_BYTES = 512 * 2 ** 20  # the oldest entries go once the folder holds more than this
@@ -76,13 +78,7 @@ class SphereCache:
         buffer = io.BytesIO()
         np.savez(buffer, sphere=np.asarray(S, dtype=np.float64),
                  report=np.frombuffer(json.dumps(report).encode(), dtype=np.uint8))
-        path = self._path(key)
-        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        try:
-            temporary.write_bytes(buffer.getvalue())
-            os.replace(temporary, path)
-        finally:
-            temporary.unlink(missing_ok=True)
+        write_atomically(self._path(key), buffer.getvalue())
         self.prune()
 
     def entries(self):

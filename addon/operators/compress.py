@@ -7,6 +7,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from . import common, jobs
+from ..core.atomic_file import write_atomically
 from .bake import IMAGE_SIZES, _sphere
 
 LOD_PREFIX = "OW LOD "
@@ -29,19 +30,6 @@ def parse_keep(text):
     return values
 
 
-def write_atomically(path, data):
-    """Write through a temporary file and a rename, so a failed write never leaves half a file."""
-    directory = os.path.dirname(os.path.abspath(path))
-    temporary = os.path.join(directory, f".{os.path.basename(path)}.{os.getpid()}.tmp")
-    try:
-        with open(temporary, "wb") as handle:
-            handle.write(data)
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
-
-
 def replace_lod_keys(obj, layers, positions):
     """Drop this object's earlier ``OW LOD`` keys and write one per layer (value 0)."""
     from ..blender import mesh_bridge
@@ -56,7 +44,7 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, jobs.JobOperator, bpy.
 
     bl_idname = "octawave.compress"
     bl_label = "Compress"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"REGISTER", "UNDO", "PRESET"}
 
     filepath: StringProperty(name="File", description="Where to save the .owv stream (empty: shape keys only)",
                              default="", subtype="FILE_PATH", options={"SKIP_SAVE"})

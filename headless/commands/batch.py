@@ -1,12 +1,12 @@
 """``batch INPUT… --out DIR``: one harness command over many meshes, in parallel worker processes."""
 
 import glob
-import json
 import os
 import subprocess
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
+from .. import cli
 from ..errors import Refused
 from ..launch import harness_command
 from ..scene import MESH_SUFFIXES
@@ -82,8 +82,7 @@ def run(args):
     for r in results:
         print(f"| {os.path.basename(r['input'])} | {r['status']} | {r['seconds']:.1f} | {r['reason'] or ''} |")
     summary = {"command": "batch", "batch_command": args.batch_command, "results": results}
-    with open(os.path.join(args.out, "summary.json"), "w", encoding="utf-8") as handle:
-        json.dump(summary, handle, indent=2)
+    cli.write_report(os.path.join(args.out, "summary.json"), summary)
     failed = [r for r in results if r["status"] != "ok"]
     if failed:
         raise Refused(f"{len(failed)} of {len(results)} inputs failed or were refused (see summary.json)", summary)
