@@ -1,7 +1,9 @@
 """Hostile streams: ten thousand mutated .owv streams; crashes, hangs and memory blow-ups."""
 
+import struct
 import time
 import tracemalloc
+import zlib
 
 import numpy as np
 
@@ -29,13 +31,13 @@ def _ellipsoid():
     return S * np.array([2.0, 1.0, 0.5]), F, S
 
 
-def _ellipsoid_stream():
+def ellipsoid_stream():
     V, F, S = _ellipsoid()
     image = bake_geometry_image(V, F, S, 65).positions
     return compress.encode(V, image, 65, keep=(5, 20, 100), mesh=(F, sphere_to_square(S))).data
 
 
-def _sequence_stream():
+def sequence_stream():
     """Six layers of a squashing ellipsoid, intra every third layer, layers 1 and 2 model-coded
     (the second sharing the first's deformation), so every kind of layer chunk occurs."""
     V, F, S = _ellipsoid()
@@ -45,23 +47,22 @@ def _sequence_stream():
     return sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-3, key_interval=3, models=models).data
 
 
+def reseal(blob):
+    """``blob`` with every complete chunk's CRC recomputed, so an edit reaches the field checks."""
+    out, offset = bytearray(blob[:6]), 6
+    while offset + 12 <= len(blob):
+        (length,) = struct.unpack_from("<I", blob, offset + 4)
+        end = offset + 8 + length
+        if end + 4 > len(blob):
+            break
+        body = blob[offset:end]
+        out += body + struct.pack("<I", zlib.crc32(body[:4] + body[8:]))
+        offset = end + 4
+    return bytes(out + blob[offset:])
+
+
 def mutations(data, rng, count, header="HEAD"):
     """Yield ``(kind, mutated stream)``."""
-    import struct
-    import zlib
-
-    def reseal(blob):
-        out, offset = bytearray(blob[:6]), 6
-        while offset + 12 <= len(blob):
-            (length,) = struct.unpack_from("<I", blob, offset + 4)
-            end = offset + 8 + length
-            if end + 4 > len(blob):
-                break
-            body = blob[offset:end]
-            out += body + struct.pack("<I", zlib.crc32(body[:4] + body[8:]))
-            offset = end + 4
-        return bytes(out + blob[offset:])
-
     chunks = owv_stream.read_chunks(data)
     for _ in range(count):
         kind = int(rng.integers(5))
@@ -89,8 +90,8 @@ def mutations(data, rng, count, header="HEAD"):
 def run(args):
     total = 1000 if args.quick else 10_000
     tables = []
-    for name, data, decode, header in (("mesh", _ellipsoid_stream(), compress.decode, "HEAD"),
-                                       ("sequence", _sequence_stream(), decode_sequence, "SEQH")):
+    for name, data, decode, header in (("mesh", ellipsoid_stream(), compress.decode, "HEAD"),
+                                       ("sequence", sequence_stream(), decode_sequence, "SEQH")):
         rng = np.random.default_rng(12_345)
         stats = {}
         tracemalloc.start()

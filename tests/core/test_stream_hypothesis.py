@@ -1,0 +1,83 @@
+"""Property-based fuzzing of both decoders with hypothesis (fixed seed, a few hundred cases per
+stream kind): a mutated stream decodes to well-formed arrays or raises OwvError, within 2 s."""
+
+import functools
+from datetime import timedelta
+
+import numpy as np
+import pytest
+
+from addon.core import compress, owv_stream
+from addon.core.owv_stream import OwvError
+from addon.core.sequence_codec import decode_sequence
+from headless.bench import fuzz
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH")}
+FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+@functools.cache
+def stream(kind):
+    return STREAMS[kind][0]()
+
+
+@st.composite
+def mutated(draw, kind):
+    data = stream(kind)
+    chunks = owv_stream.read_chunks(data)
+    how = draw(st.sampled_from(["truncate", "flip bits", "edit and reseal", "reorder chunks", "replace header",
+                                "repeat a chunk"]))
+    blob = bytearray(data)
+    if how == "truncate":
+        return bytes(blob[:draw(st.integers(0, len(blob) - 1))])
+    if how == "flip bits":
+        for position, bit in draw(st.lists(st.tuples(st.integers(0, len(blob) - 1), st.integers(0, 7)),
+                                           min_size=1, max_size=8)):
+            blob[position] ^= 1 << bit
+        return bytes(blob)
+    if how == "edit and reseal":
+        for position, value in draw(st.lists(st.tuples(st.integers(6, len(blob) - 1), st.integers(0, 255)),
+                                             min_size=1, max_size=4)):
+            blob[position] = value
+        return fuzz.reseal(bytes(blob))
+    if how == "reorder chunks":
+        order = draw(st.permutations(range(len(chunks))))
+        return owv_stream.header_bytes() + b"".join(owv_stream.chunk(*chunks[i][:2]) for i in order)
+    if how == "replace header":
+        payload = draw(st.binary(max_size=96))
+        return (owv_stream.header_bytes() + owv_stream.chunk(STREAMS[kind][1], payload)
+                + b"".join(owv_stream.chunk(*c[:2]) for c in chunks[1:]))
+    index = draw(st.integers(0, len(chunks) - 1))
+    return (owv_stream.header_bytes() + b"".join(owv_stream.chunk(*c[:2]) for c in chunks)
+            + owv_stream.chunk(*chunks[index][:2]))
+
+
+@FUZZ
+@given(mutated("mesh"))
+def test_mesh_decoder_refuses_or_decodes(candidate):
+    try:
+        decoded = compress.decode(candidate, all_layers=True)
+    except OwvError:
+        return
+    size = decoded.header.size
+    assert all(p.shape == (size * size, 3) and np.isfinite(p).all() for p in decoded.layer_positions)
+
+
+@FUZZ
+@given(mutated("sequence"))
+def test_sequence_decoder_refuses_or_decodes(candidate):
+    try:
+        decoded = decode_sequence(candidate)
+    except OwvError:
+        return
+    assert decoded.frames.shape[1:] == (decoded.header.vertices, 3) and np.isfinite(decoded.frames).all()
+    assert decoded.faces.min() >= 0 and decoded.faces.max() < decoded.header.vertices
+
+
+def test_the_unmutated_streams_decode():
+    assert compress.decode(stream("mesh")).header.size == 65
+    assert len(decode_sequence(stream("sequence")).frames) == 6
