@@ -60,3 +60,33 @@ def disjoint_union(*meshes):
         Fs.append(F + offset)
         offset += len(V)
     return np.vstack(Vs), np.vstack(Fs)
+
+
+def holed_slab(holes=2):
+    """A closed slab of unit cubes with ``holes`` square tunnels through it (genus = holes),
+    outward-facing triangles."""
+    solid = np.ones((2 * holes + 1, 3), dtype=bool)
+    solid[1::2, 1] = False
+    index, faces = {}, []
+
+    def quad(*corners):
+        a, b, c, d = (index.setdefault(corner, len(index)) for corner in corners)
+        faces.extend([(a, b, c), (a, c, d)])
+
+    def is_solid(x, y):
+        return 0 <= x < solid.shape[0] and 0 <= y < solid.shape[1] and solid[x, y]
+
+    for x, y in zip(*np.nonzero(solid)):
+        x, y = int(x), int(y)
+        quad((x, y, 1), (x + 1, y, 1), (x + 1, y + 1, 1), (x, y + 1, 1))
+        quad((x, y, 0), (x, y + 1, 0), (x + 1, y + 1, 0), (x + 1, y, 0))
+        if not is_solid(x - 1, y):
+            quad((x, y, 0), (x, y, 1), (x, y + 1, 1), (x, y + 1, 0))
+        if not is_solid(x + 1, y):
+            quad((x + 1, y, 0), (x + 1, y + 1, 0), (x + 1, y + 1, 1), (x + 1, y, 1))
+        if not is_solid(x, y - 1):
+            quad((x, y, 0), (x + 1, y, 0), (x + 1, y, 1), (x, y, 1))
+        if not is_solid(x, y + 1):
+            quad((x, y + 1, 0), (x, y + 1, 1), (x + 1, y + 1, 1), (x + 1, y + 1, 0))
+    V = np.array(sorted(index, key=index.get), dtype=np.float64)
+    return V, np.array(faces, dtype=np.int64)

@@ -25,6 +25,8 @@ def with_nan():
 GENERATED = {
     "open": (lambda: shapes.remove_faces(*shapes.icosphere(1), [0]), "boundary loop"),
     "genus 1": (shapes.torus, "genus 1"),
+    "genus 2": (lambda: shapes.holed_slab(2), "genus 2"),
+    "genus 3": (lambda: shapes.holed_slab(3), "genus 3"),
     "non-manifold edge": (lambda: (np.vstack([shapes.octahedron()[0], [[0.5, 0.5, 2.0]]]),
                                    np.vstack([shapes.octahedron()[1], [[0, 2, 6]]])), "non-manifold edge"),
     "non-manifold vertex": (pinched, "non-manifold vertex"),

@@ -22,7 +22,8 @@ def harness(*args, timeout=600):
 def test_help_on_every_command():
     top = harness("--help")
     assert top.returncode == 0 and "info" in top.stdout and "demo" in top.stdout
-    for command in ("info", "parameterize", "bake", "compress", "decode", "deform", "sequence", "export", "batch", "demo"):
+    for command in ("info", "parameterize", "bake", "compress", "decode", "deform", "sequence", "export", "batch", "demo",
+                    "render-figures"):
         result = harness(command, "--help")
         assert result.returncode == 0 and "--report" in result.stdout, command
 
