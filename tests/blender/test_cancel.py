@@ -40,10 +40,13 @@ def ready(scene):
 
 OPERATORS = {
     "parameterize": lambda path: bpy.ops.octawave.parameterize,
-    "bake": lambda path: lambda **kw: bpy.ops.octawave.bake_geometry_image(size="129", add_remesh=True, **kw),
-    "compress": lambda path: lambda **kw: bpy.ops.octawave.compress(filepath=path, size="65", measure_surface=False, **kw),
-    "deform": lambda path: lambda **kw: bpy.ops.octawave.deform(target_name="Bent", layers=3, **kw),
-    "sequence": lambda path: lambda **kw: bpy.ops.octawave.compress_sequence(filepath=path, target_psnr=50.0, **kw),
+    "bake": lambda path: lambda *how, **kw: bpy.ops.octawave.bake_geometry_image(*how, size="129", add_remesh=True,
+                                                                                 **kw),
+    "compress": lambda path: lambda *how, **kw: bpy.ops.octawave.compress(*how, filepath=path, size="65",
+                                                                          measure_surface=False, **kw),
+    "deform": lambda path: lambda *how, **kw: bpy.ops.octawave.deform(*how, target_name="Bent", layers=3, **kw),
+    "sequence": lambda path: lambda *how, **kw: bpy.ops.octawave.compress_sequence(*how, filepath=path,
+                                                                                   target_psnr=50.0, **kw),
 }
 
 
@@ -60,9 +63,12 @@ def test_a_cancelled_run_leaves_scene_and_files_as_they_were(ready, tmp_path, na
     assert fingerprint(reports=True) != before
 
 
-def test_invoke_in_background_runs_to_the_end(ready):
-    assert bpy.app.background
-    assert bpy.ops.octawave.parameterize("INVOKE_DEFAULT") == {"FINISHED"}
+@pytest.mark.parametrize("name", sorted(OPERATORS))
+def test_invoke_in_background_runs_the_same_job_to_the_end(ready, tmp_path, name):
+    assert bpy.app.background  # no window: invoke waits for the job instead of going modal
+    before = fingerprint(reports=True)
+    assert OPERATORS[name](str(tmp_path / "out.owv"))("INVOKE_DEFAULT") == {"FINISHED"}
+    assert fingerprint(reports=True) != before
 
 
 def test_job_cancelled_from_another_thread_stops_inside_the_computation():
