@@ -33,20 +33,24 @@ class OCTAWAVE_AP_preferences(bpy.types.AddonPreferences):
                     "temporary folder when Blender has none for it)")
 
     def draw(self, context):
-        from .core.sphere_cache import SphereCache
+        draw_preferences(self.layout, self)
 
-        layout = self.layout
-        layout.use_property_split = True
-        layout.prop(self, "image_size")
-        layout.prop(self, "wavelet")
-        layout.prop(self, "use_cache")
-        column = layout.column()
-        column.enabled = self.use_cache
-        column.prop(self, "cache_directory")
-        folder = cache_directory(self)
-        cache = SphereCache(folder)
-        column.label(text=f"{folder}: {len(cache.entries())} maps, {cache.size() / 2 ** 20:.1f} MiB", icon="FILE_FOLDER")
-        column.operator("octawave.clear_cache", icon="TRASH")
+
+def draw_preferences(layout, preferences):
+    """The preferences' layout (a plain function so tests can draw it into any panel)."""
+    from .core.sphere_cache import SphereCache
+
+    layout.use_property_split = True
+    layout.prop(preferences, "image_size")
+    layout.prop(preferences, "wavelet")
+    layout.prop(preferences, "use_cache")
+    column = layout.column()
+    column.enabled = preferences.use_cache
+    column.prop(preferences, "cache_directory")
+    folder = cache_directory(preferences)
+    cache = SphereCache(folder)
+    column.label(text=f"{folder}: {len(cache.entries())} maps, {cache.size() / 2 ** 20:.1f} MiB", icon="FILE_FOLDER")
+    column.operator("octawave.clear_cache", icon="TRASH")
 
 
 def get(context):

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Run the operator and harness tests inside Debian 13's own Blender binary (4.3.2, Python 3.13,
-# numpy 2.2), with OctaWave installed from the built cp313 zip by Blender's extension tool.
-# The Debian root is made with debootstrap when missing (about 1.9 GB, a minute or two).
+# numpy 2.2), with OctaWave installed from the built cp313 zip by Blender's extension tool, then
+# the checks that need a real window (modal operators, Esc, undo, the drawn panel) in the same
+# Blender under Xvfb with software OpenGL. The Debian root is made with debootstrap when missing
+# (about 2 GB, a minute or two).
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 root="${OCTAWAVE_DEBIAN_ROOT:-/var/cache/octawave/debian13}"
@@ -14,7 +16,13 @@ if [ ! -x "$root/usr/bin/blender" ]; then
   debootstrap --variant=minbase trixie "$root" http://deb.debian.org/debian >/dev/null
   mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
   chroot "$root" /bin/bash -c "export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && \
-    apt-get install -y -qq --no-install-recommends blender python3-numpy python3-pytest >/dev/null"
+    apt-get install -y -qq --no-install-recommends blender python3-numpy python3-pytest \
+      xvfb xauth libgl1-mesa-dri >/dev/null"
+fi
+if [ ! -x "$root/usr/bin/xvfb-run" ]; then  # roots made before the window checks existed
+  mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
+  chroot "$root" /bin/bash -c "export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && \
+    apt-get install -y -qq --no-install-recommends xvfb xauth libgl1-mesa-dri >/dev/null"
 fi
 mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
 ln -sf /proc/self/mounts "$root/etc/mtab"  # Blender lists mounted file systems at start-up
@@ -36,4 +44,7 @@ chroot "$root" /bin/bash -c "
   blender --command extension install-file -r user_default -e /work/$(basename "$zip_file") 2>/dev/null | tail -1
   cd /work/octawave
   blender -b --python-exit-code 1 --python tests/run_in_blender.py -- -q -p no:cacheprovider tests/blender tests/harness
+  xvfb-run -a -s '-screen 0 1280x800x24' blender --enable-event-simulate --python-exit-code 1 \
+    --python tests/ui/run_ui_checks.py 2>&1 | grep -E '^(PASS|FAIL|UI checks|Traceback|  File|[A-Za-z]*Error)'
+  exit \${PIPESTATUS[0]}
 "

@@ -113,9 +113,9 @@ def test_new_scenes_take_the_preferred_defaults_once(scene):
 def test_preferences_draw(scene):
     module = preferences_module()
     log = []
-    fake = type("P", (), {"layout": _Layout(log), "image_size": "257", "wavelet": "bior4.4", "use_cache": True,
-                          "cache_directory": str(tempfile.gettempdir())})()
-    module.OCTAWAVE_AP_preferences.draw(fake, bpy.context)
+    prefs = type("P", (), {"image_size": "257", "wavelet": "bior4.4", "use_cache": True,
+                           "cache_directory": str(tempfile.gettempdir())})()
+    module.draw_preferences(_Layout(log), prefs)
     assert [args[1] for name, args, kw in log if name == "prop"] == ["image_size", "wavelet", "use_cache",
                                                                       "cache_directory"]
     assert any(name == "operator" and args[0] == "octawave.clear_cache" for name, args, kw in log)
