@@ -61,7 +61,10 @@ def test_parameterize_refuses_shared_bad_meshes(scene, data, name, reason):
     assert fingerprint() == before
 
 
-@pytest.mark.parametrize("operator", ["validate", "parameterize", "bake_geometry_image", "compress"])
+EVERY_OPERATOR = ["validate", "parameterize", "bake_geometry_image", "compress", "deform", "compress_sequence"]
+
+
+@pytest.mark.parametrize("operator", EVERY_OPERATOR)
 def test_no_selection_and_non_mesh_objects_say_why(scene, operator):
     with pytest.raises(RuntimeError, match="Select at least one mesh"):
         getattr(bpy.ops.octawave, operator)()
@@ -72,7 +75,7 @@ def test_no_selection_and_non_mesh_objects_say_why(scene, operator):
     assert fingerprint() == before
 
 
-@pytest.mark.parametrize("operator", ["validate", "parameterize", "bake_geometry_image", "compress"])
+@pytest.mark.parametrize("operator", EVERY_OPERATOR)
 def test_edit_mode_says_why(scene, operator):
     mesh_object(*shapes.icosphere(1))
     bpy.ops.object.mode_set(mode="EDIT")
@@ -81,6 +84,35 @@ def test_edit_mode_says_why(scene, operator):
             getattr(bpy.ops.octawave, operator)()
     finally:
         bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def made_bad_after_parameterizing(make):
+    """A bad mesh that still carries a sphere map, handles and shape keys (edited after the
+    pipeline ran), so every later operator gets past its poll and must refuse it itself."""
+    from addon.blender import mesh_bridge
+
+    V, F = make()
+    obj = mesh_object(V, F)
+    finite = np.nan_to_num(V, nan=0.0, posinf=0.0, neginf=0.0)
+    S = finite - finite.mean(axis=0)
+    S /= np.maximum(np.linalg.norm(S, axis=1, keepdims=True), 1e-9)
+    mesh_bridge.write_point_vectors(obj.data, "octawave_sphere", S)
+    mesh_bridge.set_vertex_group(obj, "OW Handles", [0, 1])
+    mesh_bridge.write_shape_key(obj, "Basis", finite)
+    mesh_bridge.write_shape_key(obj, "Moved", finite + 0.1)
+    return obj
+
+
+@pytest.mark.parametrize("case", ["genus 2", "non-manifold vertex", "NaN and Inf", "two components"])
+@pytest.mark.parametrize("operator, settings", [("bake_geometry_image", {}), ("compress", {}),
+                                                ("deform", {"target_name": "Moved"}), ("compress_sequence", {})])
+def test_later_operators_refuse_a_mesh_made_bad_after_parameterizing(scene, case, operator, settings):
+    make, reason = GENERATED[case]
+    made_bad_after_parameterizing(make)
+    before = fingerprint(reports=True)
+    with pytest.raises(RuntimeError, match=reason):
+        getattr(bpy.ops.octawave, operator)(**settings)
+    assert fingerprint(reports=True) == before
 
 
 def test_modifiers_are_left_alone_and_the_base_mesh_is_used(scene):
