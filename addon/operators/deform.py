@@ -34,25 +34,49 @@ class DeformRefused(ValueError):
     """The object, its groups or the target cannot drive a deformation; the message says why."""
 
 
+def setup_problem(obj, mode, kind, name):
+    """Why ``octawave.deform`` with these settings would refuse ``obj``, or None. Cheap checks of
+    groups and targets only, so the panel can show the reason on a greyed-out button."""
+    groups = obj.vertex_groups
+    if mode == "MORPH":
+        target = bpy.data.objects.get(name)
+        if target is None or target.type != "MESH" or target == obj:
+            return f"'{name}' is not another mesh object to morph onto" if name else "Choose the mesh to morph onto"
+        for mesh_object in (obj, target):
+            if mesh_object.vertex_groups.get(FEATURES_GROUP) is None:
+                return f"'{mesh_object.name}' needs an '{FEATURES_GROUP}' vertex group"
+            if mesh_object.data.attributes.get(common.SPHERE_ATTRIBUTE) is None:
+                return f"parameterize '{mesh_object.name}' first (it has no sphere map)"
+        return None
+    if groups.get(HANDLES_GROUP) is None:
+        return f"the '{HANDLES_GROUP}' vertex group is missing"
+    if kind == "SHAPE_KEY":
+        keys = obj.data.shape_keys
+        if keys is None or keys.key_blocks.get(name) is None:
+            return (f"the object has no shape key '{name}' to take the handle targets from" if name
+                    else "Choose the shape key the handles go to")
+    elif kind == "OBJECT":
+        target = bpy.data.objects.get(name)
+        if target is None or target.type != "MESH" or target == obj:
+            return (f"'{name}' is not another mesh object to take the handle targets from" if name
+                    else "Choose the object the handles go to")
+        if len(target.data.vertices) != len(obj.data.vertices):
+            return (f"'{name}' has {len(target.data.vertices)} vertices, the object {len(obj.data.vertices)}: "
+                    "handle targets need the same vertex count")
+    elif not obj.modifiers:
+        return "the object has no modifiers (hooks) to move the handles"
+    return None
+
+
 def handle_targets(context, obj, kind, name, handles):
-    """Local-space target positions (h, 3) of the handles."""
+    """Local-space target positions (h, 3) of the handles (``setup_problem`` found none)."""
     from ..blender import mesh_bridge
 
     if kind == "SHAPE_KEY":
-        keys = obj.data.shape_keys
-        block = keys.key_blocks.get(name) if keys is not None else None
-        if block is None:
-            raise DeformRefused(f"the object has no shape key '{name}' to take the handle targets from")
-        return mesh_bridge.shape_key_positions(block)[handles]
+        return mesh_bridge.shape_key_positions(obj.data.shape_keys.key_blocks[name])[handles]
     if kind == "OBJECT":
-        target = bpy.data.objects.get(name)
-        if target is None or target.type != "MESH" or target == obj:
-            raise DeformRefused(f"'{name}' is not another mesh object to take the handle targets from")
-        V = mesh_bridge.vertex_positions(target.data)
-        if len(V) != len(obj.data.vertices):
-            raise DeformRefused(f"'{name}' has {len(V)} vertices, the object {len(obj.data.vertices)}: handle "
-                                "targets need the same vertex count")
-        return in_space_of(obj, target, V[handles])
+        target = bpy.data.objects[name]
+        return in_space_of(obj, target, mesh_bridge.vertex_positions(target.data)[handles])
     V, _ = mesh_bridge.mesh_arrays(obj, context.evaluated_depsgraph_get())
     if len(V) != len(obj.data.vertices):
         raise DeformRefused("the object's modifiers change its vertex count; hooks must only move vertices")
@@ -101,11 +125,14 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, jobs.JobOperator, bpy.ty
         from ..core.deform import HandleDeformer
 
         V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+        handles = mesh_bridge.vertex_group_members(obj, HANDLES_GROUP) if self.mode == "HANDLES" else None
+        if handles is not None and len(handles) == 0:
+            raise DeformRefused(f"the '{HANDLES_GROUP}' vertex group is empty")
+        problem = setup_problem(obj, self.mode, self.target_kind, self.target_name)
+        if problem:
+            raise DeformRefused(problem)
         if self.mode == "MORPH":
             return self._prepare_morph(context, obj, V, F, V_work, F_work)
-        handles = mesh_bridge.vertex_group_members(obj, HANDLES_GROUP)
-        if handles is None or len(handles) == 0:
-            raise DeformRefused(f"the '{HANDLES_GROUP}' vertex group is {'missing' if handles is None else 'empty'}")
         roi = mesh_bridge.vertex_group_members(obj, ROI_GROUP)
         if roi is not None and len(roi) == 0:
             raise DeformRefused(f"the '{ROI_GROUP}' vertex group is empty (delete it to grow the region from the handles)")
@@ -146,16 +173,9 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, jobs.JobOperator, bpy.ty
         from ..core.morph import Morpher
         from .bake import _sphere
 
-        target = bpy.data.objects.get(self.target_name)
-        if target is None or target.type != "MESH" or target == obj:
-            raise DeformRefused(f"'{self.target_name}' is not another mesh object to morph onto")
+        target = bpy.data.objects[self.target_name]
         features = mesh_bridge.vertex_group_members(obj, FEATURES_GROUP, by_weight=True)
         target_features = mesh_bridge.vertex_group_members(target, FEATURES_GROUP, by_weight=True)
-        if features is None or target_features is None:
-            raise DeformRefused(f"both meshes need an '{FEATURES_GROUP}' vertex group")
-        for mesh_object in (obj, target):
-            if mesh_object.data.attributes.get(common.SPHERE_ATTRIBUTE) is None:
-                raise DeformRefused(f"parameterize '{mesh_object.name}' first (it has no sphere map)")
         if len(V_work) != len(V):
             raise DeformRefused("morphing needs a closed source mesh (no holes to close)")
         S = _sphere(obj, V_work, F_work)

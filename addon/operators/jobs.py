@@ -17,6 +17,10 @@ import bpy
 from bpy.props import FloatProperty
 
 
+NAVIGATION = {"MOUSEMOVE", "INBETWEEN_MOUSEMOVE", "MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE", "TRACKPADPAN",
+              "TRACKPADZOOM", "NDOF_MOTION"}
+
+
 class Cancelled(Exception):
     """Raised inside a computation once the user asked to stop."""
 
@@ -187,8 +191,10 @@ class JobOperator:
         job = self._job
         if event.type == "ESC" and event.value == "PRESS":
             job.cancel()
+        if event.type in NAVIGATION:
+            return {"PASS_THROUGH"}  # looking around is fine while it works
         if event.type != "TIMER":
-            return {"RUNNING_MODAL"}  # the scene must not change under the worker
+            return {"RUNNING_MODAL"}  # editing is not: the scene must not change under the worker
         context.window_manager.progress_update(int(1000 * job.fraction))
         seconds = time.monotonic() - self._started
         text = "Cancelling…" if job.cancelled else f"{self.bl_label}: {job.stage} ({seconds:.0f} s) — Esc to cancel"

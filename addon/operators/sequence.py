@@ -31,6 +31,22 @@ class SequenceRefused(ValueError):
     """The source cannot be read as a constant-connectivity sequence; the message says why."""
 
 
+def source_problem(obj, source):
+    """Why ``source`` cannot give the layers of ``obj`` (the operator's refusal), or None.
+    Cheap, so the panel can show it on a greyed-out button."""
+    from .deform import DEFORM_PREFIX
+
+    keys = obj.data.shape_keys
+    if source == "SHAPE_KEYS":
+        if keys is None or len(keys.key_blocks) < 2:
+            return "the object has no shape keys besides its basis to compress"
+        if not any(b != keys.reference_key and not b.name.startswith("OW ") for b in keys.key_blocks):
+            return "the object's only shape keys are OctaWave's own results"
+    elif source == "DEFORM" and (keys is None or not any(b.name.startswith(DEFORM_PREFIX) for b in keys.key_blocks)):
+        return "the object has no OW Deform shape keys (run Deform first)"
+    return None
+
+
 def shape_key_layers(obj):
     """The basis and the object's own shape keys (not OctaWave's), as (T, n, 3)."""
     import numpy as np
@@ -38,12 +54,8 @@ def shape_key_layers(obj):
     from ..blender import mesh_bridge
 
     keys = obj.data.shape_keys
-    if keys is None or len(keys.key_blocks) < 2:
-        raise SequenceRefused("the object has no shape keys besides its basis to compress")
     blocks = [keys.reference_key] + [b for b in keys.key_blocks
                                      if b != keys.reference_key and not b.name.startswith("OW ")]
-    if len(blocks) < 2:
-        raise SequenceRefused("the object's only shape keys are OctaWave's own results")
     return np.stack([mesh_bridge.shape_key_positions(b) for b in blocks])
 
 
@@ -58,10 +70,8 @@ def deformation_layers(obj):
     from .deform import DEFORM_PREFIX
 
     keys = obj.data.shape_keys
-    blocks = sorted((b for b in keys.key_blocks if b.name.startswith(DEFORM_PREFIX)) if keys else [],
+    blocks = sorted((b for b in keys.key_blocks if b.name.startswith(DEFORM_PREFIX)),
                     key=lambda b: int(b.name[len(DEFORM_PREFIX):]) if b.name[len(DEFORM_PREFIX):].isdigit() else 0)
-    if not blocks:
-        raise SequenceRefused("the object has no OW Deform shape keys (run Deform first)")
     rest = mesh_bridge.shape_key_positions(keys.reference_key)
     frames = np.stack([rest] + [mesh_bridge.shape_key_positions(b) for b in blocks])
     report = stored_report(obj, "deformation") or {}
@@ -210,6 +220,9 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
         from ..core.sequence import compress_sequence, sequence_encoder
 
         V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+        problem = source_problem(obj, self.source)
+        if problem:
+            raise SequenceRefused(problem)
         scene = context.scene
         models = {}
         if self.source == "SHAPE_KEYS":

@@ -2,6 +2,8 @@
 
 import bpy
 
+from ..operators.deform import setup_problem as deform_setup_problem
+from ..operators.sequence import source_problem as sequence_source_problem
 from .properties import stored_report, validation_report
 
 
@@ -16,6 +18,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         layout = self.layout
         settings = context.scene.octawave
         obj = context.active_object
+        is_mesh = obj is not None and obj.type == "MESH"
 
         layout.prop(settings, "preset")
         box = layout.box()
@@ -83,7 +86,9 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         elif settings.deform_target_kind == "SHAPE_KEY" and obj is not None and obj.type == "MESH" and obj.data.shape_keys:
             box.prop_search(settings, "deform_target_name", obj.data.shape_keys, "key_blocks", text="Shape Key")
         box.prop(settings, "deform_layers")
-        op = box.operator("octawave.deform", icon="MOD_SIMPLEDEFORM")
+        problem = (deform_setup_problem(obj, settings.deform_mode, settings.deform_target_kind,
+                                        settings.deform_target_name) if is_mesh else None)
+        op = blocked_row(box, problem).operator("octawave.deform", icon="MOD_SIMPLEDEFORM")
         op.mode = settings.deform_mode
         op.target_kind = settings.deform_target_kind
         op.target_name = settings.deform_target_name
@@ -102,7 +107,8 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         box.prop(settings, "sequence_source")
         box.prop(settings, "sequence_mode")
         box.prop(settings, "sequence_psnr")
-        op = box.operator("octawave.compress_sequence", icon="RENDER_ANIMATION")
+        problem = sequence_source_problem(obj, settings.sequence_source) if is_mesh else None
+        op = blocked_row(box, problem).operator("octawave.compress_sequence", icon="RENDER_ANIMATION")
         op.source = settings.sequence_source
         op.mode = settings.sequence_mode
         op.target_psnr = settings.sequence_psnr
@@ -112,6 +118,16 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
             box.label(text=f"{report['layers_count']} layers: {report['bytes']:,} B, {report['bpvf']:.2f} bpvf")
             box.label(text=f"psnr {report['psnr']:.1f} dB, KG error {report['kg_error']:.3f} %")
         box.operator("octawave.play_sequence", icon="PLAY")
+
+def blocked_row(layout, problem):
+    """A row for an operator button: greyed out with the reason under it when the panel's
+    settings would make the operator refuse (its poll cannot see those settings)."""
+    row = layout.row()
+    row.enabled = problem is None
+    if problem is not None:
+        layout.label(text=problem[0].upper() + problem[1:], icon="INFO")
+    return row
+
 
 def draw_validation(layout, report):
     """Show the figures of a validation report under its button."""

@@ -1,6 +1,7 @@
 """Draw the sidebar panel with a real UI layout where bpy allows it."""
 
 import bpy
+import pytest
 
 from addon.ui import panel
 from tests import shapes
@@ -63,3 +64,32 @@ def test_presets_set_the_settings_they_name(scene):
         settings.preset = preset
         for name, value in values.items():
             assert getattr(settings, name) == value, (preset, name)
+
+
+def test_buttons_whose_settings_would_fail_are_greyed_out_with_the_reason(scene):
+    from addon.blender import mesh_bridge
+
+    obj = mesh_object(*shapes.icosphere(1))
+    bpy.ops.octawave.parameterize(add_shape_key=False)
+    mesh_bridge.set_vertex_group(obj, "OW Handles", [0, 1, 2])
+
+    def draw():
+        log = []
+        panel.OCTAWAVE_PT_main.draw(type("P", (), {"layout": _Layout(log)})(), bpy.context)
+        return [kw.get("text", "") for name, args, kw in log if name == "label"]
+
+    labels = draw()
+    assert "Choose the shape key the handles go to" in labels
+    assert "The object has no shape keys besides its basis to compress" in labels
+    V = mesh_bridge.vertex_positions(obj.data)
+    mesh_bridge.write_shape_key(obj, "Basis", V)
+    mesh_bridge.write_shape_key(obj, "Moved", V + 0.1)
+    settings = bpy.context.scene.octawave
+    settings.deform_target_name = "Moved"
+    labels = draw()
+    assert "Choose the shape key the handles go to" not in labels
+    assert not any("shape keys besides its basis" in t for t in labels)
+    settings.sequence_source = "DEFORM"
+    assert "The object has no OW Deform shape keys (run Deform first)" in draw()
+    with pytest.raises(RuntimeError, match="no OW Deform shape keys"):  # what the button would have met
+        bpy.ops.octawave.compress_sequence(source="DEFORM")
