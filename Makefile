@@ -3,7 +3,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 VENV42 := .venv42
 
-.PHONY: demo test test-main test-42 test-blender build bench clean
+.PHONY: demo test test-main test-42 test-blender build bench figures clean
 
 $(VENV)/.installed: requirements.txt
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
@@ -38,6 +38,10 @@ build: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(VENV)/bin/python -m headless.bench
+
+# Every README picture: Workbench renders plus the codec and sequence benchmarks' plots.
+figures: $(VENV)/.installed
+	$(VENV)/bin/python -m headless render-figures
 
 clean:
 	rm -rf build out

@@ -63,11 +63,14 @@ class Job:
     def done(self):
         return not self._thread.is_alive()
 
-    def wait(self):
-        """Block until the worker ends; Ctrl-C cancels it (and still waits for it to stop)."""
+    def wait(self, tick=None):
+        """Block until the worker ends, calling ``tick()`` every 50 ms; Ctrl-C cancels the
+        worker (and still waits for it to stop)."""
         try:
             while self._thread.is_alive():
                 self._thread.join(0.05)
+                if tick is not None:
+                    tick()
         except KeyboardInterrupt:
             self.cancel()
             self._thread.join()
@@ -124,9 +127,9 @@ class JobOperator:
     """Mixin for operators whose work is a :class:`Job`.
 
     Subclasses define ``refusals()`` (the exception types that mean "this input is refused";
-    ValueError by default) and ``tasks(context)``, which reads the scene and returns the tasks; it reports and skips refused
-    objects itself, or raises one of ``refusals`` to refuse the whole run. ``after_finish(context)``
-    runs once results are applied.
+    ValueError by default) and ``tasks(context)``, which reads the scene and returns the tasks:
+    it reports and skips refused objects itself, or raises one of ``refusals`` to refuse the
+    whole run. ``after_finish(context)`` runs once results are applied.
     """
 
     cancel_at: FloatProperty(
@@ -167,7 +170,7 @@ class JobOperator:
         wm.progress_begin(0, 1000)
         try:
             job.start()
-            job.wait()
+            job.wait(lambda: wm.progress_update(int(1000 * job.fraction)))
         finally:
             wm.progress_end()
         return self._finish(context, job)

@@ -154,7 +154,7 @@ def run(args):
     tables.append({"title": "Rate-distortion vs Draco: surface psnr = 20·log10(d / surface RMS), our best layer at ≤ Draco's bytes",
                    "columns": ["mesh", "Draco bits", "Draco bytes", "Draco bpv", "Draco surface psnr", "our bytes",
                                "our surface psnr", "our setting", "we beat Draco"], "rows": rd_rows})
-    path = plot(curves, os.path.join(args.out, "codec_rd.png"))
+    path = plot(curves, os.path.join(args.plots, "codec_rd.png"))
     if path:
         print(f"plot: {path}")
     V, F, S = maps["bunny.obj"]

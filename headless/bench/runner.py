@@ -32,13 +32,16 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m headless.bench", description=__doc__)
     parser.add_argument("names", nargs="*", metavar="NAME", help=f"benchmarks to run (default: all of {', '.join(BENCHMARKS)})")
     parser.add_argument("--out", default=os.path.join(REPO, "out", "bench"), help="folder for NAME.json")
+    parser.add_argument("--plots", help="folder for the PNG plots (default: the --out folder)")
     parser.add_argument("--data", default=DATA, help="shared data folder")
     parser.add_argument("--quick", action="store_true", help="smaller inputs, for a smoke run")
     args = parser.parse_args(argv)
     unknown = sorted(set(args.names) - set(BENCHMARKS))
     if unknown:
         parser.error(f"unknown benchmark {unknown[0]} (choose from {', '.join(BENCHMARKS)})")
+    args.plots = args.plots or args.out
     os.makedirs(args.out, exist_ok=True)
+    os.makedirs(args.plots, exist_ok=True)
     for name in args.names or BENCHMARKS:
         module = importlib.import_module(f".{name}", __package__)
         started = time.perf_counter()

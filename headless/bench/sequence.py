@@ -144,7 +144,7 @@ def run(args):
     tables.append({"title": "Targets: our bpvf at the peer's psnr (rate control on psnr)",
                    "columns": ["sequence", "peer", "psnr (dB)", "peer bpvf", "our bpvf", "ratio", "goal", "met"],
                    "rows": summary})
-    path = plot(curves, os.path.join(args.out, "sequence_rd.png"))
+    path = plot(curves, os.path.join(args.plots, "sequence_rd.png"))
     if path:
         print(f"plot: {path}")
     tables.append({"title": "Speed after the one-time parameterization (armadillo, 14,587 vertices, bent over 20 layers, 60 dB step, best of 3)",
