@@ -15,8 +15,8 @@ With identity rotations the solution is the biharmonic displacement of the const
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from .sparse_spd import spd_solver
 from .vector import cross
 
 
@@ -91,7 +91,7 @@ class LaplacianEditor:
         self.pull = pull_weight * K.diagonal().mean() / M.mean()
         K = (K + self.pull * sp.diags(M)).tocsc() if self.pull else K.tocsc()
         self.K_fc = K[self.free][:, self.constrained]
-        self.solve_free = spla.factorized(K[self.free][:, self.free].tocsc()) if len(self.free) else None
+        self.solve_free = spd_solver(K[self.free][:, self.free]) if len(self.free) else None
         self.delta = (L @ self.V) / M[:, None]  # δ = M⁻¹ L V
         coo = sp.triu(L, k=1).tocoo()
         pairs = np.stack([coo.row, coo.col], axis=1)
