@@ -75,6 +75,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
             col = box.column(align=True)
             for layer in report["layers"]:
                 col.label(text=f"{layer['label']}: {layer['bytes']:,} B, {layer['bpv']:.1f} bpv, {layer['psnr']:.1f} dB")
+            box.prop(obj.octawave, "shown_layer", slider=True)
 
         box = layout.box()
         box.label(text="5. Deform", icon="MOD_MESHDEFORM")

@@ -7,13 +7,26 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 from ..operators.bake import IMAGE_SIZES
 from ..operators.common import PARAMETERIZE_METHODS
-from ..operators.compress import WAVELETS
+from ..operators.compress import LOD_PREFIX, WAVELETS
 from ..operators.deform import MODES as DEFORM_MODES, TARGET_KINDS as DEFORM_TARGETS
 from ..operators.sequence import MODES as SEQUENCE_MODES, SOURCES as SEQUENCE_SOURCES
 
 
+def show_lod(state, context):
+    """``update`` of Show Layer: the k-th ``OW LOD`` key at full weight, the others at 0."""
+    keys = state.id_data.data.shape_keys
+    lods = [b for b in keys.key_blocks if b.name.startswith(LOD_PREFIX)] if keys is not None else []
+    for k, block in enumerate(lods, start=1):
+        block.value = 1.0 if k == state.shown_layer else 0.0
+
+
 class OCTAWAVE_PG_object_state(bpy.types.PropertyGroup):
     """What OctaWave last measured on one object (read by the panel and the harness)."""
+
+    shown_layer: IntProperty(
+        name="Show Layer", default=0, min=0, max=64, update=show_lod,
+        description="Scrub through the compressed layers: 0 shows the mesh itself, k its k-th OW LOD shape key alone",
+    )
 
     validation_json: StringProperty(
         name="Validation Report",

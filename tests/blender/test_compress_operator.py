@@ -81,3 +81,18 @@ def test_owv_files_have_a_drop_handler_and_menu_entries(scene):
     for menu, name in ((bpy.types.TOPBAR_MT_file_import, "menu_import"), (bpy.types.TOPBAR_MT_file_export, "menu_export")):
         entries = menu._dyn_ui_initialize()
         assert any(f.__name__ == name and f.__module__.endswith("operators.compress") for f in entries), name
+
+
+def test_show_layer_scrubs_through_the_lod_keys(scene):
+    from addon.blender import mesh_bridge
+
+    obj = mesh_object(*shapes.icosphere(2))
+    bpy.ops.octawave.parameterize(add_shape_key=False)
+    assert bpy.ops.octawave.compress(size="65", keep="5,20", measure_surface=False) == {"FINISHED"}
+    blocks = obj.data.shape_keys.key_blocks
+    for shown, expected in ((2, "OW LOD 20%"), (1, "OW LOD 5%"), (0, None)):
+        obj.octawave.shown_layer = shown
+        assert [b.name for b in blocks[1:] if b.value == 1.0] == ([expected] if expected else [])
+        evaluated = mesh_bridge.mesh_arrays(obj, bpy.context.evaluated_depsgraph_get())[0]
+        goal = mesh_bridge.shape_key_positions(blocks[expected]) if expected else mesh_bridge.vertex_positions(obj.data)
+        np.testing.assert_allclose(evaluated, goal, atol=1e-6)
