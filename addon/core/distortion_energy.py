@@ -14,6 +14,8 @@ import numpy as np
 
 from .vector import cross
 
+CHUNK = 8192  # triangles per pass of the derivatives: their temporaries stay cache-sized
+
 
 def _frames(P, F, normal=None):
     """Orthonormal frames ``x, y`` (m, 3) of planes through the triangles ``P[F]``.
@@ -109,18 +111,20 @@ class SymmetricDirichlet:
         a, b, c = S[self.F[:, 0]], S[self.F[:, 1]], S[self.F[:, 2]]
         return bool(np.all(np.einsum("ij,ij->i", a, cross(b, c)) > 0))
 
-    def _jacobians(self, S):
-        """Jacobians (m, 4) of the map onto each sphere triangle seen along its mean direction.
+    def _jacobians(self, S, part=slice(None)):
+        """Jacobians (m, 4) of the map onto each sphere triangle seen along its mean direction
+        (of the triangles ``part``, default all).
 
         Projecting onto the plane orthogonal to ``a + b + c`` (not the chord plane) makes the
         projected area ``3·det(a, b, c) / (2|a + b + c|)``, so the energy's barrier at zero
         area is exactly the flip of the spherical triangle.
         """
-        m = S[self.F].sum(axis=1)
+        F = self.F[part]
+        m = S[F].sum(axis=1)
         m_norm = np.linalg.norm(m, axis=1)
         normal = m / m_norm[:, None]
-        x, y = _frames(S, self.F, normal)
-        return _product(_edge_matrices(S, self.F, x, y), self.Dm_inv), x, y, normal, m_norm
+        x, y = _frames(S, F, normal)
+        return _product(_edge_matrices(S, F, x, y), self.Dm_inv[part]), x, y, normal, m_norm
 
     def value(self, S):
         """Energy of positions ``S`` (n, 3); ``inf`` when a triangle is flipped or degenerate."""
@@ -148,12 +152,26 @@ class SymmetricDirichlet:
             PSD approximation of each triangle's Hessian in the tangent coordinates of its
             corners ``(a, b, c)``, two per corner.
         """
-        F, G, beta = self.F, self.G, self.area_weight
-        J, x, y, normal, m_norm = self._jacobians(S)
+        value = 0.0
+        corner_gradients = np.empty((len(self.F), 3, 3))
+        hessians = np.empty((len(self.F), 6, 6))
+        for start in range(0, len(self.F), CHUNK):
+            part = slice(start, start + CHUNK)
+            chunk_value, corner_gradients[part], hessians[part] = self._triangle_derivatives(S, T, part)
+            value += chunk_value
+        gradient = np.empty((self.n, 3))
+        for d in range(3):
+            gradient[:, d] = np.bincount(self.F.ravel(), weights=corner_gradients[:, :, d].ravel(), minlength=self.n)
+        return value, gradient, hessians
+
+    def _triangle_derivatives(self, S, T, part):
+        """Energy, corner gradients (k, 3, 3) and PSD Hessians (k, 6, 6) of the triangles ``part``."""
+        F, G, area, beta = self.F[part], self.G[part], self.area[part], self.area_weight
+        J, x, y, normal, m_norm = self._jacobians(S, part)
         phi, sigma, psi = svd2(J)
         s1, s2 = sigma[:, 0], sigma[:, 1]
         det = s1 * s2
-        value = float(np.sum(self.area * _psi(s1, s2, beta)))
+        value = float(np.sum(area * _psi(s1, s2, beta)))
         psi1 = 2 * s1 - 2 * s1 ** -3 + beta * (s2 - 1 / (s1 * det))
         psi2 = 2 * s2 - 2 * s2 ** -3 + beta * (s1 - 1 / (s2 * det))
 
@@ -164,7 +182,7 @@ class SymmetricDirichlet:
         # dψ/du_c[i] = Σ_j P[i, j] G[c, j]: frame-coordinate gradient of each corner, (m, 3, 2).
         g_u = np.stack([G[:, :, 0] * P[:, None, 0] + G[:, :, 1] * P[:, None, 1],
                         G[:, :, 0] * P[:, None, 2] + G[:, :, 1] * P[:, None, 3]], axis=2)
-        g_u *= self.area[:, None, None]
+        g_u *= area[:, None, None]
 
         # Eigensystem of d²ψ/dJ²: two scaling modes, twist, flip; negatives clamped to 0.
         twist = (_outer(u2, v1) - _outer(u1, v2)) / np.sqrt(2)
@@ -187,7 +205,7 @@ class SymmetricDirichlet:
         W = np.stack([modes[:, :, 0, None] * G[:, None, :, 0] + modes[:, :, 1, None] * G[:, None, :, 1],
                       modes[:, :, 2, None] * G[:, None, :, 0] + modes[:, :, 3, None] * G[:, None, :, 1]], axis=-1)
         r = np.swapaxes(np.swapaxes(W, 1, 2) @ R, 1, 2).reshape(len(F), 4, 6)  # (m, mode, 6)
-        hessians = (np.swapaxes(r, 1, 2) * (self.area[:, None] * eigen)[:, None, :]) @ r
+        hessians = (np.swapaxes(r, 1, 2) * (area[:, None] * eigen)[:, None, :]) @ r
 
         g3 = g_u[:, :, 0, None] * x[:, None] + g_u[:, :, 1, None] * y[:, None]  # (m, corner, xyz)
         # The projection plane turns with a + b + c; that adds the same vector to each corner.
@@ -197,7 +215,4 @@ class SymmetricDirichlet:
                  + np.einsum("ij,ij->i", e2, normal)[:, None] * g3[:, 2]) / m_norm[:, None]
         g3 = g3 + turn[:, None, :]
 
-        gradient = np.zeros((self.n, 3))
-        for d in range(3):
-            gradient[:, d] = np.bincount(F.ravel(), weights=g3[:, :, d].ravel(), minlength=self.n)
-        return value, gradient, hessians
+        return value, g3, hessians
