@@ -78,7 +78,7 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
             energy, S, max_iterations=max_iterations, time_limit=time_limit, relative_tolerance=RELATIVE_TOLERANCE,
             progress=lambda i, e: notify(min(0.05 + 0.95 * (i + 1) / max_iterations, 1.0),
                                          f"trust region {i + 1}: energy {e:.4g}"))
-        report.update(iterations=tr.iterations, rejected_steps=tr.rejected_steps,
+        report.update(iterations=tr.iterations, optimize_seconds=tr.seconds, rejected_steps=tr.rejected_steps,
                       cg_iterations=tr.cg_iterations, energy_start=tr.energy_start, energy=tr.energy,
                       stop_reason=tr.stop_reason, energy_history=tr.energy_history,
                       radius_history=tr.radius_history)

@@ -39,20 +39,45 @@ def tangent_bases(S):
 
 
 class _TangentHessianPattern:
-    """Sparsity of the 2n × 2n tangent Hessian, computed once; assembly is then a bincount."""
+    """Sparsity of the 2n × 2n tangent Hessian, computed once; assembly is then a bincount.
+
+    The pattern is found on vertex pairs (9 per triangle, one sort) and each pair's 2 × 2 block
+    is laid out in CSR: block row ``i`` with ``k`` blocks fills scalar rows ``2i`` and ``2i + 1``,
+    ``2k`` entries each, starting at ``4 · blocks before row i``.
+    """
 
     def __init__(self, F, n):
+        F = np.asarray(F)
         m = len(F)
-        dof = (2 * np.asarray(F)[:, :, None] + np.arange(2)).reshape(m, 6)
-        rows = np.broadcast_to(dof[:, :, None], (m, 6, 6)).ravel()
-        cols = np.broadcast_to(dof[:, None, :], (m, 6, 6)).ravel()
-        size = 2 * n
-        keys, self.slot = np.unique(rows * size + cols, return_inverse=True)
-        self.indices = (keys % size).astype(np.int32)
-        self.indptr = np.searchsorted(keys // size, np.arange(size + 1)).astype(np.int32)
-        self.diagonal = np.searchsorted(keys, np.arange(size) * (size + 1))
-        self.size = size
-        self.nnz = len(keys)
+        rows = np.repeat(F, 3, axis=1).ravel()  # corner pairs (a, a), (a, b), (a, c), (b, a) …
+        cols = np.tile(F, (1, 3)).ravel()
+        keys, pair_slot = np.unique(rows * n + cols, return_inverse=True)
+        block_row, block_col = keys // n, keys % n
+        block_indptr = np.searchsorted(block_row, np.arange(n + 1))
+        start = 4 * block_indptr[block_row]  # first scalar entry of each block's row pair
+        width = 2 * (block_indptr[block_row + 1] - block_indptr[block_row])  # entries per scalar row
+        within = 2 * (np.arange(len(keys)) - block_indptr[block_row])
+
+        def position(block, p, q):
+            return start[block] + p * width[block] + within[block] + q
+
+        self.indices = np.empty(4 * len(keys), dtype=np.int32)
+        for p in range(2):
+            for q in range(2):
+                self.indices[position(np.arange(len(keys)), p, q)] = 2 * block_col + q
+        self.indptr = np.empty(2 * n + 1, dtype=np.int64)
+        self.indptr[0:-1:2] = 4 * block_indptr[:-1]
+        self.indptr[1::2] = 4 * block_indptr[:-1] + 2 * np.diff(block_indptr)
+        self.indptr[-1] = 4 * len(keys)
+        # The (m, 6, 6) Hessian entry (2a + p, 2b + q) of a triangle sits in its pair (a, b)'s block.
+        block = pair_slot.reshape(m, 3, 1, 3, 1)
+        p = np.arange(2).reshape(1, 1, 2, 1, 1)
+        q = np.arange(2).reshape(1, 1, 1, 1, 2)
+        self.slot = position(block, p, q).reshape(m, 6, 6).ravel()
+        diagonal_block = np.searchsorted(keys, np.arange(n) * (n + 1))
+        self.diagonal = np.stack([position(diagonal_block, 0, 0), position(diagonal_block, 1, 1)], axis=1).ravel()
+        self.size = 2 * n
+        self.nnz = 4 * len(keys)
 
     def assemble(self, hessians, diagonal_extra):
         """CSR matrix from per-triangle (m, 6, 6) blocks plus ``diagonal_extra`` (2n,)."""
