@@ -58,25 +58,26 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, jobs.JobOpe
         from ..blender import mesh_bridge
         from ..core.geometry_image import bake_geometry_image
 
-        size = int(self.size)
-        if self.filepath and not self.filepath.lower().endswith(".exr"):
-            raise ValueError(f"Save As must be an .exr file, not {self.filepath}")
-        save_to = self.filepath if len(common.selected_meshes(context)) == 1 else ""
+        settings = self.settings()
+        size = int(settings.size)
+        if settings.filepath and not settings.filepath.lower().endswith(".exr"):
+            raise ValueError(f"Save As must be an .exr file, not {settings.filepath}")
+        save_to = settings.filepath if len(common.selected_meshes(context)) == 1 else ""
 
         def prepare(obj):
-            V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+            V, F, V_work, F_work = common.surface_arrays(obj, settings.close_holes)
             S = _sphere(obj, V_work, F_work)
 
             def compute(progress):
                 progress(0.0, f"baking {size}²")
                 result = bake_geometry_image(V_work, F_work, S, size, len(V))
-                remeshed = result.remesh() if self.add_remesh else None
+                remeshed = result.remesh() if settings.add_remesh else None
                 return result, remeshed
 
             def apply(computed):
                 result, remeshed = computed
-                _store(obj, result, self.add_preview, save_to)
-                if self.add_normals:
+                _store(obj, result, settings.add_preview, save_to)
+                if settings.add_normals:
                     mesh_bridge.write_float_image(image_name(obj) + " Normals", size, result.normal_rgba())
                 if remeshed is not None:
                     write_remesh(context, obj, *remeshed)

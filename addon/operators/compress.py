@@ -85,34 +85,35 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, jobs.JobOperator, bpy.
     def tasks(self, context):
         from ..core.layers import compress_surface
 
-        keep = parse_keep(self.keep)
-        if self.filepath and not self.filepath.lower().endswith(".owv"):
-            raise ValueError(f"the stream must be saved as .owv, not {self.filepath}")
-        size = int(self.size)
-        save_to = bpy.path.abspath(self.filepath) if self.filepath and len(common.selected_meshes(context)) == 1 else ""
+        settings = self.settings()
+        keep = parse_keep(settings.keep)
+        if settings.filepath and not settings.filepath.lower().endswith(".owv"):
+            raise ValueError(f"the stream must be saved as .owv, not {settings.filepath}")
+        size = int(settings.size)
+        save_to = bpy.path.abspath(settings.filepath) if settings.filepath and len(common.selected_meshes(context)) == 1 else ""
 
         def prepare(obj):
-            V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+            V, F, V_work, F_work = common.surface_arrays(obj, settings.close_holes)
             S = _sphere(obj, V_work, F_work)
 
             def compute(progress):
                 return compress_surface(
-                    V_work, F_work, S, size, keep=keep, quant_bits=self.quant_bits, self_contained=self.self_contained,
-                    target_bpv=self.target_bpv or None, target_psnr=self.target_psnr or None,
-                    samples=100_000 if self.measure_surface else 0, n_original=len(V), wavelet=self.wavelet,
+                    V_work, F_work, S, size, keep=keep, quant_bits=settings.quant_bits, self_contained=settings.self_contained,
+                    target_bpv=settings.target_bpv or None, target_psnr=settings.target_psnr or None,
+                    samples=100_000 if settings.measure_surface else 0, n_original=len(V), wavelet=settings.wavelet,
                     progress=progress)
 
             def apply(result):
                 encoded, layers, vertices = result
                 for layer in layers:
                     layer["label"] = (f"{layer['keep']:g}%" if layer["keep"] is not None
-                                      else f"{layer['bpv']:.1f} bpv" if self.target_bpv else f"{layer['psnr']:.1f} dB")
+                                      else f"{layer['bpv']:.1f} bpv" if settings.target_bpv else f"{layer['psnr']:.1f} dB")
                 if save_to:
                     write_atomically(save_to, encoded.data)
                 replace_lod_keys(obj, layers, vertices)
                 obj.octawave.compression_json = json.dumps(
                     {"size": size, "stream_bytes": len(encoded.data), "filepath": save_to, "layers": layers,
-                     "self_contained": self.self_contained})
+                     "self_contained": settings.self_contained})
                 last = layers[-1]
                 return (f"{len(layers)} layers, {len(encoded.data)} bytes; last layer {last['bpv']:.1f} bpv, "
                         f"{last['psnr']:.1f} dB psnr")

@@ -118,77 +118,68 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, jobs.JobOperator, bpy.ty
         return True
 
     def tasks(self, context):
-        return common.task_on_active(context, lambda obj: self._prepare(context, obj))
+        settings = self.settings()
+        return common.task_on_active(context, lambda obj: self._prepare(context, obj, settings))
 
-    def _prepare(self, context, obj):
+    def _prepare(self, context, obj, settings):
         from ..blender import mesh_bridge
         from ..core.deform import HandleDeformer
 
-        V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
-        handles = mesh_bridge.vertex_group_members(obj, HANDLES_GROUP) if self.mode == "HANDLES" else None
+        V, F, V_work, F_work = common.surface_arrays(obj, settings.close_holes)
+        handles = mesh_bridge.vertex_group_members(obj, HANDLES_GROUP) if settings.mode == "HANDLES" else None
         if handles is not None and len(handles) == 0:
             raise DeformRefused(f"the '{HANDLES_GROUP}' vertex group is empty")
-        problem = setup_problem(obj, self.mode, self.target_kind, self.target_name)
+        problem = setup_problem(obj, settings.mode, settings.target_kind, settings.target_name)
         if problem:
             raise DeformRefused(problem)
-        if self.mode == "MORPH":
-            return self._prepare_morph(context, obj, V, F, V_work, F_work)
+        if settings.mode == "MORPH":
+            return self._prepare_morph(context, obj, V, F, V_work, F_work, settings)
         roi = mesh_bridge.vertex_group_members(obj, ROI_GROUP)
         if roi is not None and len(roi) == 0:
             raise DeformRefused(f"the '{ROI_GROUP}' vertex group is empty (delete it to grow the region from the handles)")
-        targets = handle_targets(context, obj, self.target_kind, self.target_name, handles)
+        targets = handle_targets(context, obj, settings.target_kind, settings.target_name, handles)
 
         def compute(progress):
             progress(0.0, "wavelet network and factorization")
-            deformer = HandleDeformer(V, F, handles, targets, roi=roi, roi_radius=self.roi_radius,
-                                      units=self.wavelets, rotation_iterations=self.rotation_iterations)
-            return deformer, self._layers(deformer, progress)
+            deformer = HandleDeformer(V, F, handles, targets, roi=roi, roi_radius=settings.roi_radius,
+                                      units=settings.wavelets, rotation_iterations=settings.rotation_iterations)
+            return deformer, produce_layers(deformer, settings.layers, progress)
 
         def apply(result):
             deformer, (layers, reports) = result
             model = {"handles": handles.tolist(), "targets": np.asarray(targets).tolist(),
-                     "roi": None if roi is None else roi.tolist(), "roi_radius": self.roi_radius,
-                     "units": self.wavelets, "rotation_iterations": self.rotation_iterations}
+                     "roi": None if roi is None else roi.tolist(), "roi_radius": settings.roi_radius,
+                     "units": settings.wavelets, "rotation_iterations": settings.rotation_iterations}
             write_layers(obj, layers, {"mode": "HANDLES", "handles": len(handles), "roi": len(deformer.roi),
                                        "fixed": len(deformer.fixed), "setup_seconds": deformer.setup_seconds,
                                        "network": deformer.network.report if deformer.network is not None else None,
                                        "layers": reports, "model": model})
-            return (f"{self.layers} layers from {len(handles)} handles over {len(deformer.roi)} vertices; "
+            return (f"{settings.layers} layers from {len(handles)} handles over {len(deformer.roi)} vertices; "
                     f"last layer {reports[-1]['seconds']:.2f} s")
 
         return compute, apply
 
-    def _layers(self, producer, progress):
-        """Positions and reports of the layers ``t = 1/K … 1``, with the progress bar moving."""
-        layers, reports = [], []
-        for k in range(1, self.layers + 1):
-            progress(k / (self.layers + 1), f"layer {k} of {self.layers}")
-            X, report = producer.layer(k / self.layers)
-            layers.append(X)
-            reports.append(report)
-        return layers, reports
-
-    def _prepare_morph(self, context, obj, V, F, V_work, F_work):
+    def _prepare_morph(self, context, obj, V, F, V_work, F_work, settings):
         from ..blender import mesh_bridge
         from ..core.morph import Morpher
         from .bake import _sphere
 
-        target = bpy.data.objects[self.target_name]
+        target = bpy.data.objects[settings.target_name]
         features = mesh_bridge.vertex_group_members(obj, FEATURES_GROUP, by_weight=True)
         target_features = mesh_bridge.vertex_group_members(target, FEATURES_GROUP, by_weight=True)
         if len(V_work) != len(V):
             raise DeformRefused("morphing needs a closed source mesh (no holes to close)")
         S = _sphere(obj, V_work, F_work)
-        _, _, V_t, F_t = common.surface_arrays(target, self.close_holes)
+        _, _, V_t, F_t = common.surface_arrays(target, settings.close_holes)
         S_t = _sphere(target, V_t, F_t)
         V_t = in_space_of(obj, target, V_t)
         target_name = target.name
 
         def compute(progress):
             progress(0.0, "feature alignment and target geometry image")
-            morpher = Morpher(V, F, S, V_t, F_t, S_t, features, target_features, units=self.wavelets,
-                              rotation_iterations=min(self.rotation_iterations, 10))
-            return morpher, self._layers(morpher, progress)
+            morpher = Morpher(V, F, S, V_t, F_t, S_t, features, target_features, units=settings.wavelets,
+                              rotation_iterations=min(settings.rotation_iterations, 10))
+            return morpher, produce_layers(morpher, settings.layers, progress)
 
         def apply(result):
             morpher, (layers, reports) = result
@@ -196,10 +187,21 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, jobs.JobOperator, bpy.ty
                                        "setup_seconds": morpher.setup_seconds, "target": target_name,
                                        "network": morpher.network.report if morpher.network is not None else None,
                                        "layers": reports})
-            return (f"{self.layers} layers morphing onto {target_name} from {len(features)} feature pairs; "
+            return (f"{settings.layers} layers morphing onto {target_name} from {len(features)} feature pairs; "
                     f"network alignment error {reports[-1]['network_alignment_error']:.3g}")
 
         return compute, apply
+
+
+def produce_layers(producer, count, progress):
+    """Positions and reports of the layers ``t = 1/K … 1`` (K = ``count``), reporting progress."""
+    layers, reports = [], []
+    for k in range(1, count + 1):
+        progress(k / (count + 1), f"layer {k} of {count}")
+        X, report = producer.layer(k / count)
+        layers.append(X)
+        reports.append(report)
+    return layers, reports
 
 
 def write_layers(obj, layers, report):

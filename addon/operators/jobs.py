@@ -11,6 +11,7 @@ module) and from ``execute`` it runs the same job and waits for it.
 import threading
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Callable
 
 import bpy
@@ -138,6 +139,12 @@ class JobOperator:
 
     def refusals(self):
         return (ValueError,)
+
+    def settings(self):
+        """The operator's properties as plain values, read on the main thread: the worker's
+        computations use these, never the operator itself."""
+        return SimpleNamespace(**{p.identifier: getattr(self, p.identifier)
+                                  for p in self.properties.bl_rna.properties if p.identifier != "rna_type"})
 
     def tasks(self, context):
         raise NotImplementedError

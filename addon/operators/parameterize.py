@@ -41,18 +41,19 @@ class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, jobs.JobOperator, 
     def tasks(self, context):
         from .. import preferences
 
+        settings = self.settings()
         prefs = preferences.get(context)
         folder = preferences.cache_directory(prefs) if prefs.use_cache else None
 
         def prepare(obj):
-            V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
+            V, F, V_work, F_work = common.surface_arrays(obj, settings.close_holes)
 
             def compute(progress):
-                return cached_parameterization(V_work, F_work, self.method, self.iterations, folder, progress)
+                return cached_parameterization(V_work, F_work, settings.method, settings.iterations, folder, progress)
 
             def apply(result):
                 S, report = result
-                write_sphere(obj, V, S[:len(V)], report, self.add_shape_key)
+                write_sphere(obj, V, S[:len(V)], report, settings.add_shape_key)
                 how = "read from the cache" if report.get("cached") else f"{report['seconds']:.2f} s"
                 return (f"{report['flips']} flipped triangles, {100 * report['within_4x']:.1f}% within 4× area, "
                         f"angle distortion {report['angle_distortion_mean_deg']:.1f}°, {how}")

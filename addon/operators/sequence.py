@@ -210,50 +210,51 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
         return (SequenceRefused, ValueError, OSError)
 
     def tasks(self, context):
-        if self.filepath and not self.filepath.lower().endswith(".owv"):
-            raise ValueError(f"the stream must be saved as .owv, not {self.filepath}")
-        if self.source == "ANIMATION" and not self.to_copy:
+        settings = self.settings()
+        if settings.filepath and not settings.filepath.lower().endswith(".owv"):
+            raise ValueError(f"the stream must be saved as .owv, not {settings.filepath}")
+        if settings.source == "ANIMATION" and not settings.to_copy:
             raise SequenceRefused("an animated object deforms on its own; write the keys to a copy")
-        return common.task_on_active(context, lambda obj: self._prepare(context, obj))
+        return common.task_on_active(context, lambda obj: self._prepare(context, obj, settings))
 
-    def _prepare(self, context, obj):
+    def _prepare(self, context, obj, settings):
         from ..core.sequence import compress_sequence, sequence_encoder
 
-        V, F, V_work, F_work = common.surface_arrays(obj, self.close_holes)
-        problem = source_problem(obj, self.source)
+        V, F, V_work, F_work = common.surface_arrays(obj, settings.close_holes)
+        problem = source_problem(obj, settings.source)
         if problem:
             raise SequenceRefused(problem)
         scene = context.scene
         models = {}
-        if self.source == "SHAPE_KEYS":
+        if settings.source == "SHAPE_KEYS":
             frames, frame_start = shape_key_layers(obj), scene.frame_start
-        elif self.source == "DEFORM":
+        elif settings.source == "DEFORM":
             (frames, models), frame_start = deformation_layers(obj), scene.frame_start
         else:
-            first = scene.frame_start if self.frame_first < 0 else self.frame_first
-            last = scene.frame_end if self.frame_last < 0 else self.frame_last
+            first = scene.frame_start if settings.frame_first < 0 else settings.frame_first
+            last = scene.frame_end if settings.frame_last < 0 else settings.frame_last
             if last < first:
                 raise SequenceRefused(f"the frame range {first}..{last} is empty")
             frames, frame_start = animation_layers(context, obj, first, last, len(V), F), first
         S = _sphere(obj, V_work, F_work)
         fps = scene.render.fps / scene.render.fps_base
-        path = bpy.path.abspath(self.filepath) if self.filepath else ""
+        path = bpy.path.abspath(settings.filepath) if settings.filepath else ""
 
         def compute(progress):
             progress(0.0, "parameterization matrices")
-            encoder = sequence_encoder(V_work, F_work, S, len(V), None if self.size == "AUTO" else int(self.size))
+            encoder = sequence_encoder(V_work, F_work, S, len(V), None if settings.size == "AUTO" else int(settings.size))
             return compress_sequence(
-                encoder, frames, psnr=self.target_psnr if self.target == "PSNR" else None,
-                bpvf=self.target_bpvf if self.target == "BPVF" else None, mode=self.mode,
-                key_interval=self.key_interval, frame_start=frame_start, fps=fps, models=models, progress=progress)
+                encoder, frames, psnr=settings.target_psnr if settings.target == "PSNR" else None,
+                bpvf=settings.target_bpvf if settings.target == "BPVF" else None, mode=settings.mode,
+                key_interval=settings.key_interval, frame_start=frame_start, fps=fps, models=models, progress=progress)
 
         def apply(result):
             encoded, report = result
             if path:
                 write_atomically(path, encoded.data)
-            target = result_object(context, obj, self.to_copy)
+            target = result_object(context, obj, settings.to_copy)
             write_frame_keys(target, encoded.decoded, frame_start)  # exactly what a reader of the stream gets
-            report.update(source=self.source, filepath=path, object=target.name)
+            report.update(source=settings.source, filepath=path, object=target.name)
             text = json.dumps(report)
             obj.octawave.sequence_json = text
             target.octawave.sequence_json = text
