@@ -34,7 +34,8 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         box.label(text="2. Parameterize", icon="SPHERE")
         box.prop(settings, "parameterize_method")
         box.prop(settings, "add_sphere_key")
-        op = box.operator("octawave.parameterize", icon="MESH_UVSPHERE")
+        problem = validation_problem(obj, settings.close_holes) if is_mesh else None
+        op = blocked_row(box, problem).operator("octawave.parameterize", icon="MESH_UVSPHERE")
         op.method = settings.parameterize_method
         op.add_shape_key = settings.add_sphere_key
         op.close_holes = settings.close_holes
@@ -64,7 +65,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         box.prop(settings, "compress_keep")
         box.prop(settings, "compress_wavelet")
         box.prop(settings, "compress_self_contained")
-        op = box.operator("octawave.compress", icon="EXPORT")
+        op = blocked_row(box, keep_problem(settings.compress_keep)).operator("octawave.compress", icon="EXPORT")
         op.size = settings.image_size
         op.keep = settings.compress_keep
         op.self_contained = settings.compress_self_contained
@@ -119,6 +120,28 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
             box.label(text=f"{report['layers_count']} layers: {report['bytes']:,} B, {report['bpvf']:.2f} bpvf")
             box.label(text=f"psnr {report['psnr']:.1f} dB, KG error {report['kg_error']:.3f} %")
         box.operator("octawave.play_sequence", icon="PLAY")
+
+def validation_problem(obj, close_holes):
+    """The refusal of this mesh's last validation, while the mesh still has the vertex count it
+    was validated with (Parameterize would refuse it for the same reason), or None."""
+    report = validation_report(obj)
+    if report is None or report["vertices"] != len(obj.data.vertices):
+        return None
+    if report["accepted"] or (close_holes and report["closable"]):
+        return None
+    return f"Validation refused it: {report['reason'].split('. ')[0]}"
+
+
+def keep_problem(text):
+    """Why the kept percentages cannot be parsed, or None."""
+    from ..operators.compress import parse_keep
+
+    try:
+        parse_keep(text)
+    except ValueError as error:
+        return str(error)
+    return None
+
 
 def blocked_row(layout, problem):
     """A row for an operator button: greyed out with the reason under it when the panel's

@@ -93,3 +93,20 @@ def test_buttons_whose_settings_would_fail_are_greyed_out_with_the_reason(scene)
     assert "The object has no OW Deform shape keys (run Deform first)" in draw()
     with pytest.raises(RuntimeError, match="no OW Deform shape keys"):  # what the button would have met
         bpy.ops.octawave.compress_sequence(source="DEFORM")
+
+
+def test_parameterize_and_compress_buttons_say_why_they_would_refuse(scene):
+    mesh_object(*shapes.torus())
+    bpy.ops.octawave.validate()
+
+    def labels():
+        log = []
+        panel.OCTAWAVE_PT_main.draw(type("P", (), {"layout": _Layout(log)})(), bpy.context)
+        return [kw.get("text", "") for name, args, kw in log if name == "label"]
+
+    assert any(t.startswith("Validation refused it: genus 1") for t in labels())
+    settings = bpy.context.scene.octawave
+    settings.compress_keep = "20,5"
+    assert any(t.startswith("Kept percentages must increase") for t in labels())
+    settings.compress_keep = "2,5"
+    assert not any(t.startswith("Kept percentages") for t in labels())
