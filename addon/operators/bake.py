@@ -49,11 +49,6 @@ class OCTAWAVE_OT_bake_geometry_image(common.SelectedMeshesOperator, jobs.JobOpe
     def poll(cls, context):
         return common.poll_parameterized(cls, context)
 
-    def refusals(self):
-        from ..core.geometry_image import BakeError
-
-        return (ValueError, BakeError, OSError)
-
     def tasks(self, context):
         from ..blender import mesh_bridge
         from ..core.geometry_image import bake_geometry_image

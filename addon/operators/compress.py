@@ -77,11 +77,6 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, jobs.JobOperator, bpy.
             return {"RUNNING_MODAL"}
         return jobs.JobOperator.invoke(self, context, event)
 
-    def refusals(self):
-        from ..core.geometry_image import BakeError
-
-        return (ValueError, BakeError, OSError)
-
     def tasks(self, context):
         from ..core.layers import compress_surface
 

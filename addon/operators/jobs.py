@@ -128,7 +128,7 @@ class JobOperator:
     """Mixin for operators whose work is a :class:`Job`.
 
     Subclasses define ``refusals()`` (the exception types that mean "this input is refused";
-    ValueError by default) and ``tasks(context)``, which reads the scene and returns the tasks:
+    ValueError — every OctaWave refusal derives from it — and OSError by default) and ``tasks(context)``, which reads the scene and returns the tasks:
     it reports and skips refused objects itself, or raises one of ``refusals`` to refuse the
     whole run. ``after_finish(context)`` runs once results are applied.
     """
@@ -138,7 +138,7 @@ class JobOperator:
         description="For scripts and tests: cancel as Esc would, once progress reaches this fraction (-1: never)")
 
     def refusals(self):
-        return (ValueError,)
+        return (ValueError, OSError)
 
     def settings(self):
         """The operator's properties as plain values, read on the main thread: the worker's

@@ -36,7 +36,7 @@ class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, jobs.JobOperator, 
     def refusals(self):
         from ..core.parameterize import ParameterizationError
 
-        return (ValueError, ParameterizationError)
+        return (ValueError, OSError, ParameterizationError)
 
     def tasks(self, context):
         from .. import preferences

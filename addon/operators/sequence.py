@@ -206,9 +206,6 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
     def poll(cls, context):
         return common.poll_parameterized(cls, context)
 
-    def refusals(self):
-        return (SequenceRefused, ValueError, OSError)
-
     def tasks(self, context):
         settings = self.settings()
         if settings.filepath and not settings.filepath.lower().endswith(".owv"):
