@@ -121,6 +121,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
             box.label(text=f"psnr {report['psnr']:.1f} dB, KG error {report['kg_error']:.3f} %")
         box.operator("octawave.play_sequence", icon="PLAY")
 
+
 def validation_problem(obj, close_holes):
     """The refusal of this mesh's last validation, while the mesh still has the vertex count it
     was validated with (Parameterize would refuse it for the same reason), or None."""
@@ -164,6 +165,7 @@ def draw_validation(layout, report):
         for part in report["reason"].split("; "):
             col.label(text=part)
 
+
 def draw_parameterization(layout, report):
     """Show the figures the sphere map is judged by."""
     col = layout.column(align=True)
@@ -172,6 +174,7 @@ def draw_parameterization(layout, report):
     col.label(text=f"{100 * report['within_4x']:.1f}% of triangles within 4× area")
     col.label(text=f"Area ratio 1–99%: {report['area_ratio_p1']:.2f}–{report['area_ratio_p99']:.2f}")
     col.label(text=f"Angle distortion {report['angle_distortion_mean_deg']:.1f}° mean")
+
 
 classes = (OCTAWAVE_PT_main,)
 
