@@ -10,10 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from scipy.optimize import minimize_scalar
 from scipy.sparse.csgraph import dijkstra
 
-from .sparse_spd import spd_solver
 from .sphere_quality import spherical_triangle_areas
 from .topology import boundary_loops, edge_table
 from .vector import cross
@@ -65,7 +65,10 @@ class _TutteSolver:
         rhs = -(L[self.free][:, self.pinned] @ self.pinned_xy)
         X = np.empty((self.n, 2))
         X[self.pinned] = self.pinned_xy
-        X[self.free] = spd_solver(L_free)(rhs)
+        # SuperLU's default (column) ordering on purpose: the symmetric mode of sparse_spd is
+        # faster, but its last-digit differences grow through the area re-solves into visibly
+        # different sphere maps, and morphing between two shapes needs their maps to agree.
+        X[self.free] = spla.splu(L_free).solve(rhs)
         return X
 
 
