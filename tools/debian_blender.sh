@@ -32,7 +32,8 @@ zip_file="$(ls "$repo"/build/dist313/octawave-*-linux_x64.zip)"
 
 work="$root/work"
 rm -rf "$work" && mkdir -p "$work/octawave" "$work/shared"
-cp -a "$repo/addon" "$repo/headless" "$repo/tests" "$repo/assets" "$repo/pyproject.toml" "$work/octawave/"
+cp -a "$repo/addon" "$repo/headless" "$repo/tests" "$repo/assets" "$repo/docs" "$repo/README.md" "$repo/pyproject.toml" \
+  "$work/octawave/"
 cp -a "$data" "$work/shared/data"
 cp "$zip_file" "$work/"
 
