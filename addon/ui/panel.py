@@ -26,20 +26,20 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         box.prop(settings, "close_holes")
         op = box.operator("octawave.validate", icon="VIEWZOOM")
         op.close_holes = settings.close_holes
-        report = validation_report(obj) if obj is not None and obj.type == "MESH" else None
-        if report is not None:
-            draw_validation(box, report)
+        validation = validation_report(obj) if is_mesh else None
+        if validation is not None:
+            draw_validation(box, validation)
 
         box = layout.box()
         box.label(text="2. Parameterize", icon="SPHERE")
         box.prop(settings, "parameterize_method")
         box.prop(settings, "add_sphere_key")
-        problem = validation_problem(obj, settings.close_holes) if is_mesh else None
+        problem = validation_problem(obj, validation, settings.close_holes) if validation is not None else None
         op = blocked_row(box, problem).operator("octawave.parameterize", icon="MESH_UVSPHERE")
         op.method = settings.parameterize_method
         op.add_shape_key = settings.add_sphere_key
         op.close_holes = settings.close_holes
-        report = stored_report(obj, "parameterization") if obj is not None and obj.type == "MESH" else None
+        report = stored_report(obj, "parameterization") if is_mesh else None
         if report is not None:
             draw_parameterization(box, report)
 
@@ -55,7 +55,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         op.add_normals = settings.add_normals
         op.add_remesh = settings.add_remesh
         op.close_holes = settings.close_holes
-        report = stored_report(obj, "geometry_image") if obj is not None and obj.type == "MESH" else None
+        report = stored_report(obj, "geometry_image") if is_mesh else None
         if report is not None:
             box.label(text=f"{report['size']}² image, round trip {report['psnr']:.1f} dB psnr")
 
@@ -71,7 +71,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         op.self_contained = settings.compress_self_contained
         op.wavelet = settings.compress_wavelet
         op.close_holes = settings.close_holes
-        report = stored_report(obj, "compression") if obj is not None and obj.type == "MESH" else None
+        report = stored_report(obj, "compression") if is_mesh else None
         if report is not None:
             col = box.column(align=True)
             for layer in report["layers"]:
@@ -85,7 +85,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
             box.prop(settings, "deform_target_kind")
         if settings.deform_mode == "MORPH" or settings.deform_target_kind == "OBJECT":
             box.prop_search(settings, "deform_target_name", context.scene, "objects", text="Object")
-        elif settings.deform_target_kind == "SHAPE_KEY" and obj is not None and obj.type == "MESH" and obj.data.shape_keys:
+        elif settings.deform_target_kind == "SHAPE_KEY" and is_mesh and obj.data.shape_keys:
             box.prop_search(settings, "deform_target_name", obj.data.shape_keys, "key_blocks", text="Shape Key")
         box.prop(settings, "deform_layers")
         problem = (deform_setup_problem(obj, settings.deform_mode, settings.deform_target_kind,
@@ -96,7 +96,7 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         op.target_name = settings.deform_target_name
         op.layers = settings.deform_layers
         op.close_holes = settings.close_holes
-        report = stored_report(obj, "deformation") if obj is not None and obj.type == "MESH" else None
+        report = stored_report(obj, "deformation") if is_mesh else None
         if report is not None:
             network = report["network"]
             if network:
@@ -115,18 +115,17 @@ class OCTAWAVE_PT_main(bpy.types.Panel):
         op.mode = settings.sequence_mode
         op.target_psnr = settings.sequence_psnr
         op.close_holes = settings.close_holes
-        report = stored_report(obj, "sequence") if obj is not None and obj.type == "MESH" else None
+        report = stored_report(obj, "sequence") if is_mesh else None
         if report is not None:
             box.label(text=f"{report['layers_count']} layers: {report['bytes']:,} B, {report['bpvf']:.2f} bpvf")
             box.label(text=f"psnr {report['psnr']:.1f} dB, KG error {report['kg_error']:.3f} %")
         box.operator("octawave.play_sequence", icon="PLAY")
 
 
-def validation_problem(obj, close_holes):
-    """The refusal of this mesh's last validation, while the mesh still has the vertex count it
-    was validated with (Parameterize would refuse it for the same reason), or None."""
-    report = validation_report(obj)
-    if report is None or report["vertices"] != len(obj.data.vertices):
+def validation_problem(obj, report, close_holes):
+    """The refusal in ``obj``'s last validation ``report``, while the mesh still has the vertex
+    count it was validated with (Parameterize would refuse it for the same reason), or None."""
+    if report["vertices"] != len(obj.data.vertices):
         return None
     if report["accepted"] or (close_holes and report["closable"]):
         return None
