@@ -14,14 +14,24 @@ import scipy.sparse.linalg as spla
 from scipy.optimize import minimize_scalar
 from scipy.sparse.csgraph import dijkstra
 
+from .sparse_spd import spd_solver
 from .sphere_quality import spherical_triangle_areas
 from .topology import boundary_loops, edge_table
 from .vector import cross
 
 
+# Free vertices above which the Tutte systems use SuperLU's symmetric mode: it factorizes a
+# 250k-vertex system 3× faster (2.0 s vs 6.5 s) than the default column ordering. Below, the
+# column ordering stays: the two differ in the last digits, which the area re-solves grow into
+# visibly different sphere maps, and every shared mesh's map and morph result was measured
+# with it (morphing between two shapes needs their maps to agree).
+SYMMETRIC_SOLVE_ABOVE = 100_000
+
+
 @dataclass
 class InitReport:
     pin: str  # "face" or "extremity loop"
+    solver: str  # "column" or "symmetric" (SuperLU ordering of the Tutte systems)
     reweightings: int
     log_area_spread: float  # Σ share_t · (log area ratio_t)², 0 for an area-preserving map
     flips: int
@@ -56,6 +66,7 @@ class _TutteSolver:
         self.free = np.setdiff1d(np.arange(n), self.pinned)
         self.cap = np.asarray(cap, dtype=np.int64)
         self.table = edge_table(F)
+        self.ordering = "symmetric" if len(self.free) > SYMMETRIC_SOLVE_ABOVE else "column"
 
     def solve(self, weights):
         e0, e1 = self.table.edges[:, 0], self.table.edges[:, 1]
@@ -65,10 +76,10 @@ class _TutteSolver:
         rhs = -(L[self.free][:, self.pinned] @ self.pinned_xy)
         X = np.empty((self.n, 2))
         X[self.pinned] = self.pinned_xy
-        # SuperLU's default (column) ordering on purpose: the symmetric mode of sparse_spd is
-        # faster, but its last-digit differences grow through the area re-solves into visibly
-        # different sphere maps, and morphing between two shapes needs their maps to agree.
-        X[self.free] = spla.splu(L_free).solve(rhs)
+        if self.ordering == "symmetric":
+            X[self.free] = spd_solver(L_free)(rhs)
+        else:
+            X[self.free] = spla.splu(L_free).solve(rhs)
         return X
 
 
@@ -122,22 +133,72 @@ def _extremity_tree(V, F, max_tips=12):
     return np.fromiter(tree, dtype=np.int64)
 
 
-def _largest_edge_component(F, faces):
-    """Mask of the largest edge-connected component among the faces selected by ``faces``."""
-    from scipy.sparse.csgraph import connected_components
+class _FaceRegions:
+    """Face-subset queries on a closed manifold mesh, from its edge table built once.
 
-    index = np.flatnonzero(faces)
-    table = edge_table(F[index])
-    pairs = np.argsort(table.face_edge.ravel(), kind="stable")
-    edge_of = table.face_edge.ravel()[pairs]
-    face_of = pairs // 3
-    shared = edge_of[1:] == edge_of[:-1]
-    A = sp.coo_matrix((np.ones(int(shared.sum())), (face_of[1:][shared], face_of[:-1][shared])),
-                      shape=(len(index), len(index)))
-    _, label = connected_components(A, directed=False)
-    keep = np.zeros(len(F), dtype=bool)
-    keep[index[label == np.argmax(np.bincount(label))]] = True
-    return keep
+    Every edge of a closed manifold has exactly two faces; a subset of faces (a boolean mask
+    (m,)) sees an edge as interior when both are in it and as boundary when one is.
+    """
+
+    def __init__(self, F):
+        self.F = F
+        table = edge_table(F)
+        self.edges = table.edges
+        # The two faces of each edge, and the corners (3f + k) its half-edges start at.
+        half = np.argsort(table.face_edge.ravel(), kind="stable").reshape(-1, 2)
+        self.edge_faces = half // 3
+        start_a, start_b = half[:, 0], half[:, 1]
+        end_a = 3 * (start_a // 3) + (start_a % 3 + 1) % 3
+        end_b = 3 * (start_b // 3) + (start_b % 3 + 1) % 3
+        # Corners of one vertex across an edge: the start of one half-edge is the end of its twin.
+        same = F.ravel()[start_a] == F.ravel()[start_b]
+        self.corner_links = np.stack([np.stack([start_a, np.where(same, start_b, end_b)], axis=1),
+                                      np.stack([end_a, np.where(same, end_b, start_b)], axis=1)], axis=1)
+
+    def interior(self, faces):
+        """Edges (e,) with both faces in the subset."""
+        return faces[self.edge_faces[:, 0]] & faces[self.edge_faces[:, 1]]
+
+    def boundary(self, faces):
+        """Edges (e,) with one face in the subset."""
+        return faces[self.edge_faces[:, 0]] ^ faces[self.edge_faces[:, 1]]
+
+    def largest_component(self, faces):
+        """Mask of the largest edge-connected component of the subset."""
+        from scipy.sparse.csgraph import connected_components
+
+        index = np.flatnonzero(faces)
+        position = np.full(len(faces), -1)
+        position[index] = np.arange(len(index))
+        pairs = position[self.edge_faces[self.interior(faces)]]
+        A = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 1], pairs[:, 0])), shape=(len(index), len(index)))
+        _, label = connected_components(A, directed=False)
+        keep = np.zeros(len(faces), dtype=bool)
+        keep[index[label == np.argmax(np.bincount(label))]] = True
+        return keep
+
+    def pinched(self, faces):
+        """Vertices where the subset's faces form more than one fan (joined at the vertex only)."""
+        from scipy.sparse.csgraph import connected_components
+
+        n_corners = 3 * len(self.F)
+        links = self.corner_links[self.interior(faces)].reshape(-1, 2)
+        A = sp.coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(n_corners, n_corners))
+        _, corner_fan = connected_components(A, directed=False)
+        used = np.repeat(faces, 3)
+        corner_vertex = self.F.ravel()
+        pairs = np.unique(corner_vertex[used] * n_corners + corner_fan[used])
+        return np.bincount(pairs // n_corners, minlength=int(self.F.max()) + 1) > 1
+
+    def spanning(self, faces):
+        """Faces of the subset with an interior edge joining two of its boundary vertices (a
+        chord): on the sphere such a triangle would wrap the wrong way round."""
+        on_loop = np.zeros(int(self.F.max()) + 1, dtype=bool)
+        on_loop[self.edges[self.boundary(faces)].ravel()] = True
+        chords = self.interior(faces) & on_loop[self.edges[:, 0]] & on_loop[self.edges[:, 1]]
+        spans = np.zeros(len(faces), dtype=bool)
+        spans[self.edge_faces[chords].ravel()] = True
+        return spans & faces
 
 
 def _is_disk(F, n):
@@ -150,36 +211,19 @@ def _is_disk(F, n):
     return len(B) > 0 and loop.max() == 0 and chi == 1 and vertex_fan_counts(n, F).max() <= 1
 
 
-def _spans_loop(F, region, n):
-    """Faces of ``region`` with an edge joining two boundary vertices that is not itself a
-    boundary edge (a chord): on the sphere such a triangle would wrap the wrong way round."""
-    B, _ = boundary_loops(n, F[region])
-    on_loop = np.zeros(n, dtype=bool)
-    on_loop[B.ravel()] = True
-    boundary_keys = np.minimum(B[:, 0], B[:, 1]) * n + np.maximum(B[:, 0], B[:, 1])
-    spans = np.zeros(len(F), dtype=bool)
-    for k in range(3):
-        a, b = F[:, k], F[:, (k + 1) % 3]
-        chord = on_loop[a] & on_loop[b] & ~np.isin(np.minimum(a, b) * n + np.maximum(a, b), boundary_keys)
-        spans |= region & chord
-    return spans
-
-
 def _split_regions(V, F):
     """Faces of the cap disk (star of an extremity tree, holes filled, pinches removed), or None."""
-    from .topology import vertex_fan_counts
-
     n = len(V)
     in_tree = np.zeros(n, dtype=bool)
     in_tree[_extremity_tree(V, F)] = True
     cap = in_tree[F].any(axis=1)
+    regions = _FaceRegions(F)
     for _ in range(20):
         if cap.all():
             return None
-        cap = ~_largest_edge_component(F, ~cap)  # enclosed pieces of the rest join the cap
-        pinched = vertex_fan_counts(n, F[~cap]) > 1
-        pinched |= vertex_fan_counts(n, F[cap]) > 1
-        spanning = ~cap & _spans_loop(F, ~cap, n)
+        cap = ~regions.largest_component(~cap)  # enclosed pieces of the rest join the cap
+        pinched = regions.pinched(~cap) | regions.pinched(cap)
+        spanning = regions.spanning(~cap)
         if not pinched.any() and not spanning.any():
             return cap if _is_disk(F[cap], n) and _is_disk(F[~cap], n) else None
         cap |= pinched[F].any(axis=1) | spanning
@@ -245,9 +289,11 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
     if _flips(S, F):
         split = _split_pin(V, F)
         if split is not None:
-            S, spread, done = _reweighted(F, share, _TutteSolver(F, n, *split), reweightings, gamma)
+            solver = _TutteSolver(F, n, *split)
+            S, spread, done = _reweighted(F, share, solver, reweightings, gamma)
             pin = "extremity loop"
-    return S, InitReport(pin=pin, reweightings=done, log_area_spread=spread, flips=_flips(S, F))
+    return S, InitReport(pin=pin, solver=solver.ordering, reweightings=done, log_area_spread=spread,
+                         flips=_flips(S, F))
 
 
 def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):

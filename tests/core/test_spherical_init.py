@@ -1,0 +1,49 @@
+import numpy as np
+
+from addon.core import spherical_init
+from addon.core.spherical_init import _FaceRegions, initial_embedding
+from addon.core.topology import vertex_fan_counts
+from tests import shapes
+
+
+def centroids(V, F):
+    return V[F].mean(axis=1)
+
+
+def test_pinched_vertices_match_the_fan_count_of_the_subset():
+    V, F = shapes.icosphere(2)
+    regions = _FaceRegions(F)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        subset = rng.random(len(F)) < 0.5
+        assert np.array_equal(regions.pinched(subset), vertex_fan_counts(len(V), F[subset]) > 1)
+
+
+def test_largest_component_keeps_the_bigger_of_two_caps():
+    V, F = shapes.icosphere(2)
+    z = centroids(V, F)[:, 2]
+    north, south = z > 0.6, z < -0.3
+    largest = _FaceRegions(F).largest_component(north | south)
+    assert south.sum() > north.sum() and np.array_equal(largest, south)
+
+
+def test_spanning_faces_are_the_ones_with_a_chord():
+    V, F = shapes.icosphere(1)
+    regions = _FaceRegions(F)
+    star = (F == 0).any(axis=1)  # the fan of vertex 0: its spokes end on the loop, but 0 is inside
+    assert not regions.spanning(star).any()
+    first, *others = np.flatnonzero(star)
+    neighbour = next(f for f in others if len(set(F[first]) & set(F[f])) == 2)  # shares a spoke
+    pair = np.zeros(len(F), dtype=bool)
+    pair[[first, neighbour]] = True  # all four corners are on its boundary: the spoke is a chord
+    assert np.array_equal(regions.spanning(pair), pair)
+
+
+def test_symmetric_solves_give_the_same_bijective_start(monkeypatch):
+    V, F = shapes.icosphere(3)
+    V = V * np.array([1.5, 1.0, 0.7])
+    S_column, column = initial_embedding(V, F, reweightings=2)
+    monkeypatch.setattr(spherical_init, "SYMMETRIC_SOLVE_ABOVE", 0)
+    S_symmetric, symmetric = initial_embedding(V, F, reweightings=2)
+    assert (column.solver, symmetric.solver) == ("column", "symmetric")
+    assert symmetric.flips == 0 and np.allclose(S_symmetric, S_column, atol=1e-8)
