@@ -130,18 +130,25 @@ class SymmetricDirichlet:
         """Energy of positions ``S`` (n, 3); ``inf`` when a triangle is flipped or degenerate."""
         if not self.feasible(S):
             return np.inf
-        sigma = svd2(self._jacobians(S)[0])[1]
-        if np.any(sigma[:, 1] <= 0):
-            return np.inf
-        return float(np.sum(self.area * _psi(sigma[:, 0], sigma[:, 1], self.area_weight)))
+        density = np.empty(len(self.F))
+        for start in range(0, len(self.F), CHUNK):  # chunks: no mesh-sized temporaries
+            part = slice(start, start + CHUNK)
+            sigma = svd2(self._jacobians(S, part)[0])[1]
+            if np.any(sigma[:, 1] <= 0):
+                return np.inf
+            density[part] = _psi(sigma[:, 0], sigma[:, 1], self.area_weight)
+        return float(np.sum(self.area * density))
 
-    def derivatives(self, S, T):
+    def derivatives(self, S, T, hessians=None):
         """Energy, gradient and per-triangle PSD Hessians in the vertices' tangent coordinates.
 
         Parameters
         ----------
         S : (n, 3) float    positions on the unit sphere
         T : (n, 3, 2) float orthonormal tangent basis at each position
+        hessians : (m, 6, 6) float64 array or None
+            Filled and returned instead of a new array (an optimizer's buffer: on a large mesh
+            a fresh array every iteration costs more in page faults than in arithmetic).
 
         Returns
         -------
@@ -153,8 +160,11 @@ class SymmetricDirichlet:
             corners ``(a, b, c)``, two per corner.
         """
         value = 0.0
-        corner_gradients = np.empty((len(self.F), 3, 3))
-        hessians = np.empty((len(self.F), 6, 6))
+        if getattr(self, "_corner_gradients", None) is None:
+            self._corner_gradients = np.empty((len(self.F), 3, 3))
+        corner_gradients = self._corner_gradients
+        if hessians is None:
+            hessians = np.empty((len(self.F), 6, 6))
         for start in range(0, len(self.F), CHUNK):
             part = slice(start, start + CHUNK)
             chunk_value, corner_gradients[part], hessians[part] = self._triangle_derivatives(S, T, part)

@@ -51,9 +51,15 @@ class _TangentHessianPattern:
         m = len(F)
         rows = np.repeat(F, 3, axis=1).ravel()  # corner pairs (a, a), (a, b), (a, c), (b, a) …
         cols = np.tile(F, (1, 3)).ravel()
-        keys, pair_slot = np.unique(rows * n + cols, return_inverse=True)
-        block_row, block_col = keys // n, keys % n
-        block_indptr = np.searchsorted(block_row, np.arange(n + 1))
+        # The distinct pairs in row-major order, from a CSR conversion (a counting sort by row)
+        # rather than sorting all 9m pair keys.
+        blocks = sp.csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
+        blocks.sum_duplicates()
+        block_indptr = blocks.indptr.astype(np.int64)
+        block_row = np.repeat(np.arange(n), np.diff(block_indptr))
+        block_col = blocks.indices.astype(np.int64)
+        keys = block_row * n + block_col
+        pair_slot = np.searchsorted(keys, rows * n + cols)
         start = 4 * block_indptr[block_row]  # first scalar entry of each block's row pair
         width = 2 * (block_indptr[block_row + 1] - block_indptr[block_row])  # entries per scalar row
         within = 2 * (np.arange(len(keys)) - block_indptr[block_row])
@@ -70,10 +76,15 @@ class _TangentHessianPattern:
         self.indptr[1::2] = 4 * block_indptr[:-1] + 2 * np.diff(block_indptr)
         self.indptr[-1] = 4 * len(keys)
         # The (m, 6, 6) Hessian entry (2a + p, 2b + q) of a triangle sits in its pair (a, b)'s block.
-        block = pair_slot.reshape(m, 3, 1, 3, 1)
-        p = np.arange(2).reshape(1, 1, 2, 1, 1)
-        q = np.arange(2).reshape(1, 1, 1, 1, 2)
-        self.slot = position(block, p, q).reshape(m, 6, 6).ravel()
+        # position(pair, p, q) for every (m, 3, 2, 3, 2) entry, built in one array: on a large
+        # mesh each fresh temporary of that size costs more in page faults than in arithmetic.
+        pair_start = (start + within)[pair_slot].reshape(m, 3, 1, 3, 1)
+        pair_width = width[pair_slot].reshape(m, 3, 1, 3, 1)
+        slot = np.empty((m, 3, 2, 3, 2), dtype=np.int64)
+        slot[:, :, 0] = pair_start[:, :, 0]
+        slot[:, :, 1] = pair_start[:, :, 0] + pair_width[:, :, 0]
+        slot[..., 1] += 1
+        self.slot = slot.reshape(-1)
         diagonal_block = np.searchsorted(keys, np.arange(n) * (n + 1))
         self.diagonal = np.stack([position(diagonal_block, 0, 0), position(diagonal_block, 1, 1)], axis=1).ravel()
         self.size = 2 * n
@@ -204,7 +215,7 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
     S = np.array(S, dtype=np.float64)
     report = TrustRegionReport()
     T = np.stack(tangent_bases(S), axis=2)
-    value, gradient, hessians = energy.derivatives(S, T)
+    value, gradient, hessians = energy.derivatives(S, T)  # hessians: reused as the buffer below
     if not np.isfinite(energy.value(S)):
         raise ValueError("trust-region start is not feasible (flipped or degenerate triangles)")
     report.energy_start = value
@@ -248,7 +259,7 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
         decrease = (value - trial_value) / value
         S = trial
         T = np.stack(tangent_bases(S), axis=2)
-        value, gradient, hessians = energy.derivatives(S, T)
+        value, gradient, hessians = energy.derivatives(S, T, hessians)
         report.iterations = iteration + 1
         report.energy_history.append(value)
         if progress is not None:

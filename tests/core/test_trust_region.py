@@ -1,7 +1,8 @@
 import numpy as np
 
 from addon.core.distortion_energy import SymmetricDirichlet
-from addon.core.trust_region import first_flip, minimize_on_spheres, smallest_positive_roots, tangent_bases
+from addon.core.trust_region import (_TangentHessianPattern, first_flip, minimize_on_spheres, smallest_positive_roots,
+                                     tangent_bases)
 from tests import shapes
 
 
@@ -37,3 +38,31 @@ def test_minimize_reduces_energy_and_keeps_every_triangle_positive():
     assert energy.feasible(S)
     assert np.allclose(np.linalg.norm(S, axis=1), 1.0)
     assert all(np.diff(report.energy_history) <= 1e-9)
+
+
+def test_hessian_pattern_assembles_the_summed_triangle_blocks():
+    V, F = shapes.icosphere(1)
+    n = len(V)
+    pattern = _TangentHessianPattern(F, n)
+    blocks = np.random.default_rng(1).normal(size=(len(F), 6, 6))
+    extra = np.arange(2 * n, dtype=np.float64)
+    expected = np.diag(extra)
+    corners = (2 * F[:, :, None] + np.arange(2)).reshape(len(F), 6)  # scalar rows of each corner pair
+    for t in range(len(F)):
+        expected[np.ix_(corners[t], corners[t])] += blocks[t]
+    H = pattern.assemble(blocks, extra)
+    assert H.has_sorted_indices
+    assert np.allclose(H.toarray(), expected)
+    # One entry per vertex pair that shares a triangle (itself and its neighbours), 2 × 2 each.
+    assert H.nnz == 4 * (n + 2 * (3 * len(F) // 2))
+
+
+def test_a_supplied_hessian_buffer_is_filled_with_the_same_values():
+    V, F = shapes.icosphere(2)
+    energy = SymmetricDirichlet(V * np.array([2.0, 1.0, 0.5]), F, area_weight=8.0)
+    T = np.stack(tangent_bases(V), axis=2)
+    value, gradient, hessians = energy.derivatives(V, T)
+    buffer = np.full_like(hessians, np.nan)
+    again = energy.derivatives(V, T, buffer)
+    assert again[2] is buffer
+    assert again[0] == value and np.array_equal(again[1], gradient) and np.array_equal(buffer, hessians)
