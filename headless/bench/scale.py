@@ -5,6 +5,8 @@ import os
 import subprocess
 import sys
 
+import numpy as np
+
 NAME = "scale"
 DESCRIPTION = "time and peak memory of parameterize, bake and compress on generated 10k/100k/500k-face meshes"
 FACES = (10_000, 100_000, 500_000)
@@ -42,27 +44,58 @@ parameterized = time.perf_counter()
 encoded, layers, _ = compress_surface(V, F, S, 257, samples=0)
 done = time.perf_counter()
 print(json.dumps({"faces": len(F), "vertices": len(V), "parameterize_s": parameterized - started,
-                  "bake_compress_s": done - parameterized, "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                  "init_s": report["init_seconds"], "iterations": report.get("iterations", 0),
-                  "optimize_s": report.get("optimize_seconds", 0.0),
+                  "bake_compress_s": done - parameterized, "init_s": report["init_seconds"],
+                  "optimize_s": report.get("optimize_seconds", 0.0), "iterations": report.get("iterations", 0),
+                  "solver": report["init_solver"], "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "flips": report["flips"], "within_4x": report["within_4x"], "psnr_20": layers[-1]["psnr"],
                   "bytes": len(encoded.data)}))
 """
 
 
+FIRST_TOUCH = r"""
+import time, numpy as np
+started = time.perf_counter()
+np.ones(2 ** 25)  # 256 MiB the process has never touched
+print(time.perf_counter() - started)
+"""
+
+
+def growth_rows(sizes):
+    """Time ratios between consecutive sizes next to the n log n ratio they must not exceed."""
+    rows = []
+    for a, b in zip(sizes, sizes[1:]):
+        n_log_n = b["faces"] * np.log(b["faces"]) / (a["faces"] * np.log(a["faces"]))
+        for label, key in (("parameterize", "parameterize_s"), ("start", "init_s"),
+                           ("trust region per iteration", "per_iteration_s"), ("bake + compress", "bake_compress_s")):
+            ratio = b[key] / a[key]
+            rows.append([f"{a['faces']:,} → {b['faces']:,}", label, ratio, n_log_n, "yes" if ratio <= n_log_n else "no"])
+    return rows
+
+
 def run(args):
     repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    rows = []
+    touch = float(subprocess.run([sys.executable, "-c", FIRST_TOUCH], capture_output=True, text=True,
+                                 check=True).stdout.strip())
+    print(f"  this machine maps fresh memory at {256 / touch:.0f} MiB/s", flush=True)
+    rows, sizes = [], []
     for faces in (FACES[:2] if args.quick else FACES):
         result = subprocess.run([sys.executable, "-c", CHILD, repo, str(faces), str(ITERATIONS)],
                                 capture_output=True, text=True, check=True)
         r = json.loads(result.stdout.strip().splitlines()[-1])
+        r["per_iteration_s"] = r["optimize_s"] / max(r["iterations"], 1)
+        sizes.append(r)
         rest = r["parameterize_s"] - r["init_s"] - r["optimize_s"]
-        rows.append([r["faces"], r["vertices"], r["parameterize_s"], r["init_s"], r["optimize_s"], r["iterations"],
-                     rest, r["bake_compress_s"], r["peak_mib"], r["flips"], r["within_4x"], r["psnr_20"], r["bytes"]])
+        rows.append([r["faces"], r["vertices"], r["parameterize_s"], r["init_s"], r["solver"], r["optimize_s"],
+                     r["iterations"], rest, r["bake_compress_s"], r["peak_mib"], r["flips"], r["within_4x"],
+                     r["psnr_20"], r["bytes"]])
         print(f"  {r['faces']} faces: {r['parameterize_s']:.1f} s + {r['bake_compress_s']:.1f} s, {r['peak_mib']:.0f} MiB",
               flush=True)
-    return [{"title": f"Scale (each size in its own process; trust region capped at {ITERATIONS} iterations; goal: 500k faces in 8 GiB)",
-             "columns": ["faces", "vertices", "parameterize s", "start s", "trust region s", "iterations",
-                         "energy set-up and quality s", "bake + compress s", "peak RSS MiB", "flips", "within 4×", "psnr at 20 %", "stream bytes"],
-             "rows": rows}]
+    return [{"title": f"Scale (each size in its own process; trust region capped at {ITERATIONS} iterations; this "
+                      f"machine maps fresh memory at {256 / touch:.0f} MiB/s; goal: 500k faces in 8 GiB)",
+             "columns": ["faces", "vertices", "parameterize s", "start s", "Tutte solver", "trust region s",
+                         "iterations", "energy set-up and quality s", "bake + compress s", "peak RSS MiB", "flips",
+                         "within 4×", "psnr at 20 %", "stream bytes"],
+             "rows": rows},
+            {"title": "Growth between sizes (goal: no step worse than O(n log n) in practice)",
+             "columns": ["faces", "step", "time ratio", "n log n ratio", "within"],
+             "rows": growth_rows(sizes)}]
