@@ -47,7 +47,7 @@ def draco_points(V, F, samples):
     return points
 
 
-def our_points(V, F, S, samples, sizes=(129, 257), quant_bits=(8, 10)):
+def our_points(V, F, S, samples, sizes=(129, 257, 513), quant_bits=(8, 10)):
     points = []
     for size in sizes:
         for bits in quant_bits:
