@@ -105,6 +105,7 @@ class SymmetricDirichlet:
         # J = Σ_corner u_corner ⊗ G[corner]: row c of G is d(J row)/d(u_c), (m, 3, 2).
         rows = self.Dm_inv.reshape(-1, 2, 2)
         self.G = np.stack([-(rows[:, 0] + rows[:, 1]), rows[:, 0], rows[:, 1]], axis=1)
+        self._corner_gradients = None  # (m, 3, 3) scratch of derivatives(), allocated once
 
     def feasible(self, S):
         """True when every spherical triangle is positively oriented (det(a, b, c) > 0)."""
@@ -160,7 +161,7 @@ class SymmetricDirichlet:
             corners ``(a, b, c)``, two per corner.
         """
         value = 0.0
-        if getattr(self, "_corner_gradients", None) is None:
+        if self._corner_gradients is None:
             self._corner_gradients = np.empty((len(self.F), 3, 3))
         corner_gradients = self._corner_gradients
         if hessians is None:

@@ -41,9 +41,9 @@ def tangent_bases(S):
 class _TangentHessianPattern:
     """Sparsity of the 2n × 2n tangent Hessian, computed once; assembly is then a bincount.
 
-    The pattern is found on vertex pairs (9 per triangle, one sort) and each pair's 2 × 2 block
-    is laid out in CSR: block row ``i`` with ``k`` blocks fills scalar rows ``2i`` and ``2i + 1``,
-    ``2k`` entries each, starting at ``4 · blocks before row i``.
+    The pattern is found on vertex pairs (9 per triangle, one CSR conversion) and each pair's
+    2 × 2 block is laid out in CSR: block row ``i`` with ``k`` blocks fills scalar rows ``2i``
+    and ``2i + 1``, ``2k`` entries each, starting at ``4 · blocks before row i``.
     """
 
     def __init__(self, F, n):
