@@ -66,7 +66,7 @@ def growth_rows(sizes):
     for a, b in zip(sizes, sizes[1:]):
         n_log_n = b["faces"] * np.log(b["faces"]) / (a["faces"] * np.log(a["faces"]))
         for label, key in (("parameterize", "parameterize_s"), ("start", "init_s"),
-                           ("trust region per iteration", "per_iteration_s"), ("bake + compress", "bake_compress_s")):
+                           ("trust region ÷ iterations (incl. its set-up)", "per_iteration_s"), ("bake + compress", "bake_compress_s")):
             ratio = b[key] / a[key]
             rows.append([f"{a['faces']:,} → {b['faces']:,}", label, ratio, n_log_n, "yes" if ratio <= n_log_n else "no"])
     return rows
