@@ -26,9 +26,11 @@ def _sigmoid(s):
 
 
 def _slog1(u):
-    shifts = ((1.0, 1.0), (3.0, -1.0), (-3.0, -1.0), (-1.0, 1.0))
-    value = sum(sign * _sigmoid(u + shift) for shift, sign in shifts)
-    slope = sum(sign * _sigmoid(u + shift) * (1 - _sigmoid(u + shift)) for shift, sign in shifts)
+    value, slope = np.zeros_like(u), np.zeros_like(u)
+    for shift, sign in ((1.0, 1.0), (3.0, -1.0), (-3.0, -1.0), (-1.0, 1.0)):
+        step = _sigmoid(u + shift)
+        value += sign * step
+        slope += sign * step * (1 - step)
     return value, slope
 
 
@@ -76,10 +78,9 @@ def profile(family, u):
 def unit(family, Z):
     """A separable unit on scaled inputs ``Z`` (..., k): values (...,) and gradients (..., k) in ``z``."""
     value, slope = profile(family, Z)
-    total = np.prod(value, axis=-1)
-    k = Z.shape[-1]
-    gradient = np.empty_like(Z)
-    for i in range(k):  # k is the input dimension (1-3): product of the others times ψ'
-        others = np.prod(np.delete(value, i, axis=-1), axis=-1) if k > 1 else 1.0
-        gradient[..., i] = slope[..., i] * others
-    return total, gradient
+    # ∂Ψ/∂z_i = ψ'(z_i) · Π_{l≠i} ψ(z_l): products before and after i, no division by ψ = 0
+    before = np.ones_like(value)
+    after = np.ones_like(value)
+    before[..., 1:] = np.cumprod(value[..., :-1], axis=-1)
+    after[..., :-1] = np.cumprod(value[..., :0:-1], axis=-1)[..., ::-1]
+    return before[..., -1] * value[..., -1], slope * (before * after)

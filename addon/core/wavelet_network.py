@@ -64,8 +64,10 @@ class WaveletNetwork:
         n, k = Xs.shape
         H = np.empty((n, len(self.families)))
         G = np.empty((n, len(self.families), k))
-        for j, family in enumerate(self.families):
-            H[:, j], G[:, j] = _unit(family, (Xs - self.T[j]) / self.D[j])
+        families = np.array(self.families)
+        for family in dict.fromkeys(self.families):  # one evaluation per family, not per unit
+            units = np.flatnonzero(families == family)
+            H[:, units], G[:, units] = _unit(family, (Xs[:, None, :] - self.T[units]) / self.D[units, None])
         return H, G
 
     def __call__(self, X):
