@@ -41,6 +41,7 @@ class Encoded:
     layer_ends: list  # byte length of the prefix that decodes to each layer
     header: StreamHeader
     layer_counts: list  # coefficients kept up to and including each layer
+    quant_bits: int  # the quantizer step is the bounding-box diagonal / 2^quant_bits
 
 
 @dataclass
@@ -137,7 +138,7 @@ def encode(V, positions, size, keep=DEFAULT_KEEP, quant_bits=DEFAULT_QUANT_BITS,
         ends.append(len(data))
         start = max(start, count)
         kept.append(start)
-    return Encoded(data, ends, header, kept)
+    return Encoded(data, ends, header, kept, quant_bits)
 
 
 def decode(data, layer=None, all_layers=False):

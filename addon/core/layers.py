@@ -10,6 +10,8 @@ from .octahedral import sphere_to_square
 from .remesh import remesh
 from .surface_distance import surface_error
 
+TARGET_QUANT_BITS = tuple(range(6, 13))  # quantizers rate control tries when none is given
+
 
 def _layer_figures(V, F, R, positions, prefix_bytes, size, samples):
     figures = {"bytes": prefix_bytes, "bpv": bits_per_vertex(prefix_bytes, len(V))}
@@ -22,7 +24,7 @@ def _layer_figures(V, F, R, positions, prefix_bytes, size, samples):
     return figures
 
 
-def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=compress.DEFAULT_QUANT_BITS,
+def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=None,
                      self_contained=False, target_bpv=None, target_psnr=None, samples=100_000, n_original=None,
                      wavelet=wavelet_codec.WAVELET, progress=None):
     """Bake, wavelet-code and measure a mesh with sphere map ``S``.
@@ -32,6 +34,9 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
     V, F, S : the (closed) surface and its sphere map; the first ``n_original`` vertices are
         the user's (default all) and the only ones measured and stored.
     keep : kept percentages, one layer each; ignored when a target is given
+    quant_bits : quantizer step = bounding-box diagonal / 2^bits; None: 12 for ``keep`` layers,
+        and with a target whichever of ``TARGET_QUANT_BITS`` serves it best (the highest psnr
+        within the rate, or the fewest bytes reaching the psnr)
     target_bpv, target_psnr : one layer with the most coefficients under the rate, or the
         fewest reaching the psnr (at the original vertices)
     samples : area-uniform samples per surface for the remesh error (0 skips it)
@@ -54,11 +59,10 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
     V_user = V[:k]
     notify(0.1, "wavelet coding")
     if target_bpv is not None or target_psnr is not None:
-        counts = [_count_for_target(V_user, image, size, quant_bits, mesh, R, target_bpv, target_psnr, wavelet)]
-        encoded = compress.encode(V_user, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=counts,
-                                  wavelet=wavelet)
+        encoded = _encode_for_target(V_user, image, size, quant_bits, mesh, R, target_bpv, target_psnr, wavelet)
     else:
-        encoded = compress.encode(V_user, image, size, keep=keep, quant_bits=quant_bits, mesh=mesh, wavelet=wavelet)
+        encoded = compress.encode(V_user, image, size, keep=keep, quant_bits=quant_bits or compress.DEFAULT_QUANT_BITS,
+                                  mesh=mesh, wavelet=wavelet)
     decoded = compress.decode(encoded.data, all_layers=True)
     layers = []
     for index, (end, positions) in enumerate(zip(encoded.layer_ends, decoded.layer_positions)):
@@ -69,23 +73,49 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=c
         layers.append(figures)
     for figures, count in zip(layers, encoded.layer_counts):
         figures["coefficients"] = count
+        figures["quant_bits"] = encoded.quant_bits
     return encoded, layers, [R @ positions for positions in decoded.layer_positions]
 
 
+def _encode_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_psnr, wavelet):
+    """One-layer stream for a rate or psnr target, with the given quantizer or the best of
+    ``TARGET_QUANT_BITS``: the highest vertex psnr within the rate, or the fewest bytes at the psnr."""
+    candidates, refusal = [], None
+    for bits in (TARGET_QUANT_BITS if quant_bits is None else (quant_bits,)):
+        try:
+            count, psnr = _count_for_target(V, image, size, bits, mesh, R, target_bpv, target_psnr, wavelet)
+        except ValueError as error:
+            refusal = refusal or error
+            continue
+        encoded = compress.encode(V, image, size, keep=[100.0], quant_bits=bits, mesh=mesh, counts=[count], wavelet=wavelet)
+        candidates.append((-psnr if target_bpv is not None else len(encoded.data), bits, encoded))
+    if not candidates:
+        raise refusal
+    return min(candidates, key=lambda candidate: candidate[:2])[2]
+
+
 def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_psnr, wavelet):
-    """Binary search over the number of kept coefficients for a rate or quality target."""
+    """Binary search over the number of kept coefficients for a rate or quality target.
+
+    Returns the count and the vertex psnr it reaches.
+    """
     lay = wavelet_codec.layout(size, wavelet)
     centre, step = compress.quantizer(V, quant_bits)
     q, order = wavelet_codec.ranked_quantized(wavelet_codec.analyze(image, lay, centre), step)
+    # A one-layer stream is the empty one plus its layer payload's growth: no full encode per try.
+    empty = len(compress.encode(V, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=[0],
+                                wavelet=wavelet).data) - len(wavelet_codec.layer_payload(0, order[:0], q[order[:0]]))
+
+    def psnr(count):
+        vector = np.zeros(lay.count)
+        vector[order[:count]] = q[order[:count]] * step
+        return vertex_errors(V, R @ wavelet_codec.synthesize(vector, lay, centre))["psnr"]
 
     def meets(count):
         if target_bpv is not None:
-            data = compress.encode(V, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=[count],
-                                   wavelet=wavelet).data
-            return bits_per_vertex(len(data), len(V)) <= target_bpv
-        vector = np.zeros(lay.count)
-        vector[order[:count]] = q[order[:count]] * step
-        return vertex_errors(V, R @ wavelet_codec.synthesize(vector, lay, centre))["psnr"] >= target_psnr
+            chosen = order[:count]
+            return bits_per_vertex(empty + len(wavelet_codec.layer_payload(0, chosen, q[chosen])), len(V)) <= target_bpv
+        return psnr(count) >= target_psnr
 
     lo, hi = 0, len(order)
     if target_bpv is not None:  # the largest count within the rate
@@ -94,7 +124,7 @@ def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_ps
         while lo < hi:
             mid = (lo + hi + 1) // 2
             lo, hi = (mid, hi) if meets(mid) else (lo, mid - 1)
-        return lo
+        return lo, psnr(lo)
     if not meets(hi):  # the smallest count reaching the psnr
         best = vertex_errors(V, R @ image)["psnr"]
         raise ValueError(f"{target_psnr} dB psnr is out of reach at this image size (the geometry image itself "
@@ -102,4 +132,4 @@ def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_ps
     while lo < hi:
         mid = (lo + hi) // 2
         lo, hi = (lo, mid) if meets(mid) else (mid + 1, hi)
-    return lo
+    return lo, psnr(lo)

@@ -59,8 +59,9 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, jobs.JobOperator, bpy.
                                description="When above 0: one layer with the fewest coefficients reaching this psnr")
     wavelet: EnumProperty(name="Wavelet", items=WAVELETS, default="bior4.4",
                           description="Mother wavelet of the 2D transform of the geometry image")
-    quant_bits: IntProperty(name="Quantizer Bits", default=12, min=4, max=30,
-                            description="Quantizer step is the bounding-box diagonal divided by 2 to this power")
+    quant_bits: IntProperty(name="Quantizer Bits", default=0, min=0, max=30,
+                            description="Quantizer step is the bounding-box diagonal divided by 2 to this power; "
+                                        "0 (Auto): 12 for the layers, and with a target rate or psnr the best of 6 to 12")
     self_contained: BoolProperty(name="Self-Contained", default=False,
                                  description="Store connectivity and vertex positions in the stream so it decodes without the .blend")
     measure_surface: BoolProperty(name="Measure Remesh Error", default=True,
@@ -93,7 +94,7 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, jobs.JobOperator, bpy.
 
             def compute(progress):
                 return compress_surface(
-                    V_work, F_work, S, size, keep=keep, quant_bits=settings.quant_bits, self_contained=settings.self_contained,
+                    V_work, F_work, S, size, keep=keep, quant_bits=settings.quant_bits or None, self_contained=settings.self_contained,
                     target_bpv=settings.target_bpv or None, target_psnr=settings.target_psnr or None,
                     samples=100_000 if settings.measure_surface else 0, n_original=len(V), wavelet=settings.wavelet,
                     progress=progress)

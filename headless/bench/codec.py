@@ -57,6 +57,16 @@ def our_points(V, F, S, samples, sizes=(129, 257, 513), quant_bits=(8, 10)):
     return points
 
 
+def targeted_points(V, F, S, samples, bpv, sizes=(129, 257, 513)):
+    """Our rate control at ``bpv`` (it picks the quantizer), one layer per image size."""
+    points = []
+    for size in sizes:
+        _, (layer,), _ = compress_surface(V, F, S, size, target_bpv=bpv, samples=samples)
+        points.append({"size": size, "bits": layer["quant_bits"], "keep": None, "bytes": layer["bytes"],
+                       "bpv": layer["bpv"], "surface_psnr": layer["surface_psnr"], "psnr": layer["psnr"]})
+    return points
+
+
 def best_within(points, budget):
     fitting = [p for p in points if p["bytes"] <= budget]
     return max(fitting, key=lambda p: p["surface_psnr"]) if fitting else None
@@ -145,12 +155,13 @@ def run(args):
         ours = our_points(V, F, S, samples)
         curves.append((name, ours, draco))
         for point in draco:
-            mine = best_within(ours, point["bytes"])
+            counted = point["bpv"] <= 8
+            mine = best_within(ours + (targeted_points(V, F, S, samples, point["bpv"]) if counted else []), point["bytes"])
+            setting = mine and f"{mine['size']}² {mine['bits']}b " + (f"{mine['keep']:g}%" if mine["keep"] else "rate control")
             rd_rows.append([name, point["bits"], point["bytes"], point["bpv"], point["surface_psnr"],
-                            mine["bytes"] if mine else "—", mine["surface_psnr"] if mine else "—",
-                            f"{mine['size']}² {mine['bits']}b {mine['keep']:g}%" if mine else "—",
+                            mine["bytes"] if mine else "—", mine["surface_psnr"] if mine else "—", setting or "—",
                             ("yes" if mine and mine["surface_psnr"] > point["surface_psnr"] else "no")
-                            if point["bpv"] <= 8 else "(above 8 bpv)"])
+                            if counted else "(above 8 bpv)"])
     tables.append({"title": "Rate-distortion vs Draco: surface psnr = 20·log10(d / surface RMS), our best layer at ≤ Draco's bytes",
                    "columns": ["mesh", "Draco bits", "Draco bytes", "Draco bpv", "Draco surface psnr", "our bytes",
                                "our surface psnr", "our setting", "we beat Draco"], "rows": rd_rows})

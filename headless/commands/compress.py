@@ -24,7 +24,8 @@ def add_parser(sub):
     parser.add_argument("--size", type=int, default=257, help=f"geometry image side, one of {', '.join(map(str, SIZES))}")
     parser.add_argument("--wavelet", default="bior4.4", choices=[w[0] for w in WAVELETS],
                         help="mother wavelet of the 2D transform (default bior4.4, CDF 9/7)")
-    parser.add_argument("--quant-bits", type=int, default=12, help="quantizer step = bounding-box diagonal / 2^bits (default 12)")
+    parser.add_argument("--quant-bits", type=int, help="quantizer step = bounding-box diagonal / 2^bits (default: 12 "
+                                                        "for --keep layers; with --bpv or --psnr the best of 6 to 12)")
     parser.add_argument("--self-contained", action="store_true",
                         help="also store connectivity and unfolded vertex positions, so decode needs no .blend")
     parser.add_argument("--no-surface-error", action="store_true", help="skip the remesh surface error (faster)")
@@ -37,7 +38,7 @@ def run(args):
         raise Refused(f"--size must be one of {', '.join(map(str, SIZES))}, not {args.size}")
     if not args.out.lower().endswith(".owv"):
         raise Refused(f"--out must name an .owv file, not {args.out}")
-    if not 4 <= args.quant_bits <= 30:
+    if args.quant_bits is not None and not 4 <= args.quant_bits <= 30:
         raise Refused(f"--quant-bits must be between 4 and 30, not {args.quant_bits}")
     for name in ("bpv", "psnr"):
         value = getattr(args, name)
@@ -51,13 +52,13 @@ def run(args):
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     scene.run_operator("compress", filepath=os.path.abspath(args.out), size=str(args.size),
                        keep=",".join(f"{k:g}" for k in keep), target_bpv=args.bpv or 0.0,
-                       target_psnr=args.psnr or 0.0, quant_bits=args.quant_bits, wavelet=args.wavelet,
+                       target_psnr=args.psnr or 0.0, quant_bits=args.quant_bits or 0, wavelet=args.wavelet,
                        self_contained=args.self_contained, measure_surface=not args.no_surface_error,
                        close_holes=args.close_holes)
     report = stored_report(obj, "compression")
     for layer in report["layers"]:
         surface = f", surface psnr {layer['surface_psnr']:.2f} dB" if "surface_psnr" in layer else ""
         print(f"  layer {layer['label']}: {layer['bytes']} bytes ({layer['bpv']:.2f} bpv), psnr {layer['psnr']:.2f} dB, "
-              f"mse {layer['mse']:.3g}, psnr_seed {layer['psnr_seed']:.2f}{surface}")
+              f"mse {layer['mse']:.3g}, psnr_seed {layer['psnr_seed']:.2f}{surface}, {layer['quant_bits']}-bit quantizer")
     print(f"-> {args.out} ({os.path.getsize(args.out)} bytes)")
     return {"command": "compress", "mesh": args.mesh, "out": args.out, "compression": report}

@@ -173,6 +173,18 @@ def test_compress_then_decode_every_layer(data, tmp_path):
         assert psnr == pytest.approx(layer["psnr"], abs=0.2)  # 9-digit OBJ output
 
 
+def test_compress_to_a_rate_picks_the_quantizer_unless_told(data, tmp_path):
+    for extra, expected in (([], None), (["--quant-bits", "11"], 11)):
+        stream, report_path = tmp_path / "spot.owv", tmp_path / "r.json"
+        result = harness("compress", data("meshes", "spot_low_resolution.obj"), "-o", str(stream), "--size", "129",
+                         "--bpv", "30", "--no-surface-error", "--report", str(report_path), *extra)
+        assert result.returncode == 0, result.stderr
+        (layer,) = json.loads(report_path.read_text())["compression"]["layers"]
+        assert layer["bpv"] <= 30 and layer["bytes"] == stream.stat().st_size
+        assert layer["quant_bits"] == expected if expected else 6 <= layer["quant_bits"] <= 12
+        assert f"{layer['quant_bits']}-bit quantizer" in result.stdout
+
+
 @pytest.mark.parametrize("args, message", [(["--keep", "5,2"], "must increase"), (["--bpv", "-1"], "positive"),
                                            (["--quant-bits", "99"], "between 4 and 30")])
 def test_compress_refuses_bad_settings(data, tmp_path, args, message):
