@@ -18,7 +18,7 @@ from .owv_stream import OwvError, Reader
 
 DEFAULT_KEEP = (2.0, 5.0, 10.0, 20.0)
 DEFAULT_QUANT_BITS = 12
-MAX_VERTICES = 50_000_000
+MAX_VERTICES = 1 << 22  # 4,194,304: beyond what parameterization handles, and it caps what a hostile header can claim
 MAX_LAYERS = 64
 
 
@@ -121,6 +121,8 @@ def encode(V, positions, size, keep=DEFAULT_KEEP, quant_bits=DEFAULT_QUANT_BITS,
         raise ValueError("kept percentages must increase, each in (0, 100]")
     if not 4 <= quant_bits <= 30:
         raise ValueError("quantizer bits must be between 4 and 30")
+    if len(V) > MAX_VERTICES:
+        raise ValueError(f"a stream holds at most {MAX_VERTICES:,} vertices; this mesh has {len(V):,}")
     lay = wavelet_codec.layout(size, wavelet, levels)
     lo, hi = V.min(axis=0), V.max(axis=0)
     centre, step = quantizer(V, quant_bits)

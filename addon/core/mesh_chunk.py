@@ -19,7 +19,6 @@ from . import varint
 from .owv_stream import OwvError, Reader
 
 UV_BITS = 12
-MAX_FACES = 100_000_000
 _IDENTITY, _TRAVERSAL = 0, 1
 
 
@@ -62,6 +61,8 @@ def encode_mesh(F, UV):
     """Payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2)."""
     F = np.asarray(F, dtype=np.int64)
     n = len(UV)
+    if len(F) > 2 * n:
+        raise ValueError(f"{len(F)} faces over {n} vertices: a genus-0 surface has fewer than 2 per vertex")
     q = np.rint((np.clip(UV, -1, 1) + 1) * 0.5 * (2 ** UV_BITS - 1)).astype(np.int64)
     identity = np.arange(n)
     best = struct.pack("<B", _IDENTITY) + _body(identity, F, q)
@@ -76,9 +77,9 @@ def decode_mesh(payload, vertices):
     """``(F, UV)`` from a payload, every field checked against the expected vertex count."""
     r = Reader(payload, "mesh")
     n, m, bits = r.unpack("<IIB")
-    if n != vertices or m > MAX_FACES or not 1 <= bits <= 16:
+    if n != vertices or m > 2 * n or not 1 <= bits <= 16:  # genus 0, open or closed: m ≤ 2n − 4
         raise OwvError(f"mesh chunk claims {n} vertices, {m} faces and {bits}-bit positions "
-                       f"(the header says {vertices} vertices)")
+                       f"(the header says {vertices} vertices; at most 2 faces per vertex)")
     (kind,) = r.unpack("<B")
     if kind == _IDENTITY:
         order = np.arange(n)
@@ -92,6 +93,8 @@ def decode_mesh(payload, vertices):
     faces = np.stack([first, first + _unpack(r, m), first + _unpack(r, m)], axis=1)
     if m and (faces.min() < 0 or faces.max() >= n):
         raise OwvError("mesh chunk has face indices out of range")
+    if m and ((faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 2] == faces[:, 0])).any():
+        raise OwvError("mesh chunk has faces that repeat a vertex")
     q = np.empty((n, 2), dtype=np.int64)
     q[order] = np.stack([np.cumsum(_unpack(r, n)), np.cumsum(_unpack(r, n))], axis=1)
     if n and (q.min() < 0 or q.max() >= 2 ** bits):

@@ -36,6 +36,7 @@ DEFAULT_REFERENCES = 8
 WAVELET_RATIOS = (1.0, 2.0, 4.0, 8.0)  # image-layer step / vertex step tried per layer
 DEAD_ZONE = 0.65  # residuals below 0.65 step are dropped: measured 6-11 % fewer bits at equal psnr
 MAX_LAYERS = 100_000
+MAX_VERTEX_LAYERS = 1 << 25  # vertices × layers: the decoded frames are at most 768 MiB of float64
 MAX_REFERENCES = 64
 _INTRA, _IMAGE = 1, 2  # layer flags
 
@@ -43,6 +44,16 @@ _INTRA, _IMAGE = 1, 2  # layer flags
 def _dead_zone(x, zone):
     """Integers for ``x``: 0 while |x| < zone, then rounding toward zero past the zone."""
     return (np.sign(x) * np.floor(np.abs(x) + 1.0 - zone)).astype(np.int64)
+
+
+def size_problem(vertices, layers):
+    """Why ``layers`` layers of ``vertices`` vertices do not fit one sequence stream, or None."""
+    if vertices > compress.MAX_VERTICES:
+        return f"a sequence stream holds at most {compress.MAX_VERTICES:,} vertices; this mesh has {vertices:,}"
+    if layers > MAX_LAYERS or vertices * layers > MAX_VERTEX_LAYERS:
+        return (f"a sequence stream holds at most {MAX_VERTEX_LAYERS:,} vertices × layers; {layers:,} layers of "
+                f"{vertices:,} vertices are {vertices * layers:,} (split the sequence)")
+    return None
 
 
 def image_size_for(vertices):
@@ -216,6 +227,9 @@ class SequenceEncoder:
             raise ValueError(f"the quantizer step must be positive, not {step}")
         if not 1 <= references <= MAX_REFERENCES:
             raise ValueError(f"references must be between 1 and {MAX_REFERENCES}")
+        too_large = size_problem(frames.shape[1], frames.shape[0])
+        if too_large:
+            raise ValueError(too_large)
         lo, hi = frames[0].min(axis=0), frames[0].max(axis=0)
         header = SequenceHeader(frames.shape[1], len(frames), self.size, self.lay.wavelet, self.lay.levels,
                                 float(step), 0.5 * (lo + hi), mode, int(key_interval) if mode == "inter" else 1,
@@ -375,9 +389,9 @@ def _read_header(payload):
         raise OwvError(f"sequence header: {error}") from None
     if not (np.isfinite(step) and step > 0) or not np.isfinite(centre).all() or not (np.isfinite(fps) and fps > 0):
         raise OwvError("sequence header has a non-finite or non-positive step, centre or frame rate")
-    if vertices > compress.MAX_VERTICES or not 1 <= layers <= MAX_LAYERS:
+    if vertices > compress.MAX_VERTICES or not 1 <= layers <= MAX_LAYERS or vertices * layers > MAX_VERTEX_LAYERS:
         raise OwvError(f"sequence header claims {vertices} vertices and {layers} layers "
-                       f"(limits {compress.MAX_VERTICES}, {MAX_LAYERS})")
+                       f"(limits {compress.MAX_VERTICES}, {MAX_LAYERS}, {MAX_VERTEX_LAYERS} vertices × layers)")
     if mode >= len(MODES) or not 1 <= references <= MAX_REFERENCES:
         raise OwvError(f"sequence header has mode {mode} and {references} references")
     header = SequenceHeader(vertices, layers, size, wavelet, levels, step, np.array(centre), MODES[mode],

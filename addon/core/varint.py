@@ -35,20 +35,26 @@ def encode(values):
 
 
 def decode(data, count):
-    """LEB128 bytes → exactly ``count`` unsigned ints; raises ValueError when they do not fit."""
+    """LEB128 bytes → exactly ``count`` unsigned ints; raises ValueError when they do not fit.
+
+    Temporaries are ``count``-sized (one pass per byte position), not one int64 per input byte:
+    a hostile blob may expand to 10 bytes per value it claims.
+    """
     b = np.frombuffer(data, dtype=np.uint8)
+    if len(b) == count and (count == 0 or b.max() < 0x80):  # every value one byte: the common case
+        return b.astype(np.uint64)
     ends = np.flatnonzero(b < 0x80)
     if len(ends) != count or (count and ends[-1] != len(b) - 1):
         raise ValueError(f"expected {count} varints, found {len(ends)} in {len(b)} bytes")
-    if count == 0:
-        return np.zeros(0, dtype=np.uint64)
     starts = np.concatenate([[0], ends[:-1] + 1])
-    if np.any(ends - starts >= MAX_BYTES):
+    lengths = ends - starts + 1
+    if lengths.max() > MAX_BYTES:
         raise ValueError("a varint is longer than 10 bytes")
-    group = np.repeat(np.arange(count), ends - starts + 1)
-    position = np.arange(len(b)) - starts[group]
-    parts = (b & 0x7F).astype(np.uint64) << (position.astype(np.uint64) * np.uint64(7))
-    return np.add.reduceat(parts, starts)
+    values = (b[starts] & 0x7F).astype(np.uint64)
+    for position in range(1, int(lengths.max())):
+        longer = np.flatnonzero(lengths > position)
+        values[longer] |= (b[starts[longer] + position] & 0x7F).astype(np.uint64) << np.uint64(7 * position)
+    return values
 
 
 def pack(raw):

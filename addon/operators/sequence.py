@@ -36,14 +36,17 @@ def source_problem(obj, source):
     Cheap, so the panel can show it on a greyed-out button."""
     from .deform import DEFORM_PREFIX
 
+    from ..core.sequence_codec import size_problem
+
     keys = obj.data.shape_keys
     if source == "SHAPE_KEYS":
         if keys is None or len(keys.key_blocks) < 2:
             return "the object has no shape keys besides its basis to compress"
-        if not any(b != keys.reference_key and not b.name.startswith("OW ") for b in keys.key_blocks):
-            return "the object's only shape keys are OctaWave's own results"
-    elif source == "DEFORM" and (keys is None or not any(b.name.startswith(DEFORM_PREFIX) for b in keys.key_blocks)):
-        return "the object has no OW Deform shape keys (run Deform first)"
+        own = sum(b != keys.reference_key and not b.name.startswith("OW ") for b in keys.key_blocks)
+        return size_problem(len(obj.data.vertices), 1 + own) if own else "the object's only shape keys are OctaWave's own results"
+    if source == "DEFORM":
+        deform = 0 if keys is None else sum(b.name.startswith(DEFORM_PREFIX) for b in keys.key_blocks)
+        return size_problem(len(obj.data.vertices), 1 + deform) if deform else "the object has no OW Deform shape keys (run Deform first)"
     return None
 
 
