@@ -10,7 +10,7 @@ from .octahedral import sphere_to_square
 from .remesh import remesh
 from .surface_distance import surface_error
 
-TARGET_QUANT_BITS = tuple(range(6, 13))  # quantizers rate control tries when none is given
+TARGET_QUANT_BITS = tuple(range(4, 13))  # quantizers rate control tries when none is given
 
 
 def _layer_figures(V, F, R, positions, prefix_bytes, size, samples):

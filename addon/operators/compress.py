@@ -61,7 +61,7 @@ class OCTAWAVE_OT_compress(common.SelectedMeshesOperator, jobs.JobOperator, bpy.
                           description="Mother wavelet of the 2D transform of the geometry image")
     quant_bits: IntProperty(name="Quantizer Bits", default=0, min=0, max=30,
                             description="Quantizer step is the bounding-box diagonal divided by 2 to this power; "
-                                        "0 (Auto): 12 for the layers, and with a target rate or psnr the best of 6 to 12")
+                                        "0 (Auto): 12 for the layers, and with a target rate or psnr the best of 4 to 12")
     self_contained: BoolProperty(name="Self-Contained", default=False,
                                  description="Store connectivity and vertex positions in the stream so it decodes without the .blend")
     measure_surface: BoolProperty(name="Measure Remesh Error", default=True,

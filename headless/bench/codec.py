@@ -153,15 +153,17 @@ def run(args):
         V, F, S = maps.get(name) or (lambda V, F: (V, F, parameterize(V, F)[0]))(*load(mesh_path(args, name)))
         draco = draco_points(V, F, samples)
         ours = our_points(V, F, S, samples)
-        curves.append((name, ours, draco))
         for point in draco:
             counted = point["bpv"] <= 8
-            mine = best_within(ours + (targeted_points(V, F, S, samples, point["bpv"]) if counted else []), point["bytes"])
+            if counted:
+                ours += targeted_points(V, F, S, samples, point["bpv"])
+            mine = best_within(ours, point["bytes"])
             setting = mine and f"{mine['size']}² {mine['bits']}b " + (f"{mine['keep']:g}%" if mine["keep"] else "rate control")
             rd_rows.append([name, point["bits"], point["bytes"], point["bpv"], point["surface_psnr"],
                             mine["bytes"] if mine else "—", mine["surface_psnr"] if mine else "—", setting or "—",
                             ("yes" if mine and mine["surface_psnr"] > point["surface_psnr"] else "no")
                             if counted else "(above 8 bpv)"])
+        curves.append((name, ours, draco))
     tables.append({"title": "Rate-distortion vs Draco: surface psnr = 20·log10(d / surface RMS), our best layer at ≤ Draco's bytes",
                    "columns": ["mesh", "Draco bits", "Draco bytes", "Draco bpv", "Draco surface psnr", "our bytes",
                                "our surface psnr", "our setting", "we beat Draco"], "rows": rd_rows})

@@ -25,7 +25,7 @@ def add_parser(sub):
     parser.add_argument("--wavelet", default="bior4.4", choices=[w[0] for w in WAVELETS],
                         help="mother wavelet of the 2D transform (default bior4.4, CDF 9/7)")
     parser.add_argument("--quant-bits", type=int, help="quantizer step = bounding-box diagonal / 2^bits (default: 12 "
-                                                        "for --keep layers; with --bpv or --psnr the best of 6 to 12)")
+                                                        "for --keep layers; with --bpv or --psnr the best of 4 to 12)")
     parser.add_argument("--self-contained", action="store_true",
                         help="also store connectivity and unfolded vertex positions, so decode needs no .blend")
     parser.add_argument("--no-surface-error", action="store_true", help="skip the remesh surface error (faster)")

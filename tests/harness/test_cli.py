@@ -181,7 +181,7 @@ def test_compress_to_a_rate_picks_the_quantizer_unless_told(data, tmp_path):
         assert result.returncode == 0, result.stderr
         (layer,) = json.loads(report_path.read_text())["compression"]["layers"]
         assert layer["bpv"] <= 30 and layer["bytes"] == stream.stat().st_size
-        assert layer["quant_bits"] == expected if expected else 6 <= layer["quant_bits"] <= 12
+        assert layer["quant_bits"] == expected if expected else 4 <= layer["quant_bits"] <= 12
         assert f"{layer['quant_bits']}-bit quantizer" in result.stdout
 
 
