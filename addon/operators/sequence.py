@@ -34,9 +34,8 @@ class SequenceRefused(ValueError):
 def source_problem(obj, source):
     """Why ``source`` cannot give the layers of ``obj`` (the operator's refusal), or None.
     Cheap, so the panel can show it on a greyed-out button."""
-    from .deform import DEFORM_PREFIX
-
     from ..core.sequence_codec import size_problem
+    from .deform import DEFORM_PREFIX
 
     keys = obj.data.shape_keys
     if source == "SHAPE_KEYS":
