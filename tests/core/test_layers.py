@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from addon.core import compress
+from addon.core.geometry_image import bake_geometry_image
 from addon.core.layers import TARGET_QUANT_BITS, compress_surface
 from addon.core.metrics import bits_per_vertex
 from tests import shapes
@@ -21,7 +22,9 @@ def test_a_rate_target_keeps_the_most_coefficients_that_fit(bumpy):
     V, F, S = bumpy
     encoded, (layer,), _ = compress_surface(V, F, S, 65, quant_bits=10, target_bpv=6.0, samples=0)
     assert layer["bpv"] <= 6.0 and layer["bytes"] == len(encoded.data) and layer["quant_bits"] == 10
-    image = compress.decode(encoded.data).positions
+    image = bake_geometry_image(V, F, S, 65).positions
+    same = compress.encode(V, image, 65, keep=[100.0], quant_bits=10, counts=[layer["coefficients"]])
+    assert same.data == encoded.data  # this is the image compress_surface coded
     one_more = compress.encode(V, image, 65, keep=[100.0], quant_bits=10, counts=[layer["coefficients"] + 1])
     assert bits_per_vertex(len(one_more.data), len(V)) > 6.0  # the byte count used in the search is exact
 
