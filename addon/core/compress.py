@@ -166,12 +166,19 @@ def decode(data, layer=None, all_layers=False):
             vector[positions] = values
             layers += 1
             if all_layers:
-                snapshots.append(wavelet_codec.synthesize(vector * header.step, lay, header.centre))
+                snapshots.append(_synthesize(vector, header, lay))
         else:
             raise OwvError(f"unknown chunk type '{kind}'")
     present = sum(kind == "LAYR" for kind, _, _ in chunks)
     if layer is not None and layer >= present:
         raise OwvError(f"layer {layer} requested, the stream holds {present}")
-    image = snapshots[-1] if all_layers and snapshots else wavelet_codec.synthesize(vector * header.step, lay,
-                                                                                     header.centre)
+    image = snapshots[-1] if all_layers and snapshots else _synthesize(vector, header, lay)
     return Decoded(header, present, image, faces, uv, snapshots)
+
+
+def _synthesize(coefficients, header, lay):
+    with np.errstate(over="ignore", invalid="ignore"):
+        image = wavelet_codec.synthesize(coefficients * header.step, lay, header.centre)
+    if not np.isfinite(image).all():
+        raise OwvError("the stream's coefficients decode to non-finite positions (they overflow its quantizer)")
+    return image

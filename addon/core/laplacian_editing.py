@@ -87,12 +87,15 @@ class LaplacianEditor:
         self.free = np.setdiff1d(np.arange(n), self.constrained)
         L, M = cotangent_laplacian(self.V, F)
         self.L, self.M = L, M
-        K = L @ sp.diags(1.0 / M) @ L
+        with np.errstate(over="ignore", invalid="ignore"):  # collapsed triangles: refused below
+            K = L @ sp.diags(1.0 / M) @ L
+            self.delta = (L @ self.V) / M[:, None]  # δ = M⁻¹ L V
+        if not (np.isfinite(K.data).all() and np.isfinite(self.delta).all()):
+            raise ValueError("the rest mesh has collapsed (zero-area) triangles, which Laplacian editing cannot weigh")
         self.pull = pull_weight * K.diagonal().mean() / M.mean()
         K = (K + self.pull * sp.diags(M)).tocsc() if self.pull else K.tocsc()
         self.K_fc = K[self.free][:, self.constrained]
         self.solve_free = spd_solver(K[self.free][:, self.free]) if len(self.free) else None
-        self.delta = (L @ self.V) / M[:, None]  # δ = M⁻¹ L V
         coo = sp.triu(L, k=1).tocoo()
         pairs = np.stack([coo.row, coo.col], axis=1)
         self.edges = np.concatenate([pairs, pairs[:, ::-1]])

@@ -80,41 +80,49 @@ def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=N
 def _encode_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_psnr, wavelet):
     """One-layer stream for a rate or psnr target, with the given quantizer or the best of
     ``TARGET_QUANT_BITS``: the highest vertex psnr within the rate, or the fewest bytes at the psnr."""
+    def encode(bits, count):
+        return compress.encode(V, image, size, keep=[100.0], quant_bits=bits, mesh=mesh, counts=[count],
+                               wavelet=wavelet)
+
+    # A one-layer stream is the empty one plus its layer payload: the header and mesh chunk cost
+    # the same bytes whatever the quantizer, so no try needs a full encode.
+    empty = len(encode(TARGET_QUANT_BITS[-1], 0).data) - len(wavelet_codec.layer_payload(0, *np.zeros((2, 0), dtype=np.int64)))
     candidates, refusal = [], None
     for bits in (TARGET_QUANT_BITS if quant_bits is None else (quant_bits,)):
         try:
-            count, psnr = _count_for_target(V, image, size, bits, mesh, R, target_bpv, target_psnr, wavelet)
+            count, psnr, stream_bytes = _count_for_target(V, image, size, bits, empty, R, target_bpv, target_psnr,
+                                                          wavelet)
         except ValueError as error:
             refusal = refusal or error
             continue
-        encoded = compress.encode(V, image, size, keep=[100.0], quant_bits=bits, mesh=mesh, counts=[count], wavelet=wavelet)
-        candidates.append((-psnr if target_bpv is not None else len(encoded.data), bits, encoded))
+        candidates.append((-psnr if target_bpv is not None else stream_bytes, bits, count))
     if not candidates:
         raise refusal
-    return min(candidates, key=lambda candidate: candidate[:2])[2]
+    _, bits, count = min(candidates)
+    return encode(bits, count)
 
 
-def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_psnr, wavelet):
-    """Binary search over the number of kept coefficients for a rate or quality target.
+def _count_for_target(V, image, size, quant_bits, empty, R, target_bpv, target_psnr, wavelet):
+    """Binary search over the number of kept coefficients for a rate or quality target
+    (``empty``: the bytes of the stream with no coefficient).
 
-    Returns the count and the vertex psnr it reaches.
+    Returns the count, the vertex psnr it reaches and the stream's bytes.
     """
     lay = wavelet_codec.layout(size, wavelet)
     centre, step = compress.quantizer(V, quant_bits)
     q, order = wavelet_codec.ranked_quantized(wavelet_codec.analyze(image, lay, centre), step)
-    # A one-layer stream is the empty one plus its layer payload's growth: no full encode per try.
-    empty = len(compress.encode(V, image, size, keep=[100.0], quant_bits=quant_bits, mesh=mesh, counts=[0],
-                                wavelet=wavelet).data) - len(wavelet_codec.layer_payload(0, order[:0], q[order[:0]]))
 
     def psnr(count):
         vector = np.zeros(lay.count)
         vector[order[:count]] = q[order[:count]] * step
         return vertex_errors(V, R @ wavelet_codec.synthesize(vector, lay, centre))["psnr"]
 
+    def stream_bytes(count):
+        return empty + len(wavelet_codec.layer_payload(0, order[:count], q[order[:count]]))
+
     def meets(count):
         if target_bpv is not None:
-            chosen = order[:count]
-            return bits_per_vertex(empty + len(wavelet_codec.layer_payload(0, chosen, q[chosen])), len(V)) <= target_bpv
+            return bits_per_vertex(stream_bytes(count), len(V)) <= target_bpv
         return psnr(count) >= target_psnr
 
     lo, hi = 0, len(order)
@@ -124,7 +132,7 @@ def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_ps
         while lo < hi:
             mid = (lo + hi + 1) // 2
             lo, hi = (mid, hi) if meets(mid) else (lo, mid - 1)
-        return lo, psnr(lo)
+        return lo, psnr(lo), stream_bytes(lo)
     if not meets(hi):  # the smallest count reaching the psnr
         best = vertex_errors(V, R @ image)["psnr"]
         raise ValueError(f"{target_psnr} dB psnr is out of reach at this image size (the geometry image itself "
@@ -132,4 +140,4 @@ def _count_for_target(V, image, size, quant_bits, mesh, R, target_bpv, target_ps
     while lo < hi:
         mid = (lo + hi) // 2
         lo, hi = (lo, mid) if meets(mid) else (mid + 1, hi)
-    return lo, psnr(lo)
+    return lo, psnr(lo), stream_bytes(lo)

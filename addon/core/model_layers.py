@@ -14,6 +14,18 @@ from . import varint
 from .owv_stream import OwvError, Reader
 
 
+# What a decoder runs for a model is bounded (a 300-byte stream could otherwise ask for hours of
+# solves): the deform operator's own limits on units and rotation iterations, a few distinct
+# deformations per stream, and MAX_MODEL_WORK vertex solves in all — the setup of a deformation
+# with a network costs two layers' worth (its network and identity starts are both tried). About 13 µs per vertex
+# solve here, so a stream at the limit regenerates in about 3½ minutes; the default deformation
+# (5 layers, 10 iterations) stays within it up to 200k vertices. Encoders code layers beyond it as geometry.
+MAX_UNITS = 100
+MAX_ROTATION_ITERATIONS = 100
+MAX_DEFORMATIONS = 16
+MAX_MODEL_WORK = 1 << 24
+
+
 @dataclass
 class DeformModel:
     reference: int  # the geometry-coded layer that is the rest shape
@@ -31,6 +43,31 @@ class DeformModel:
         return (self.reference, np.asarray(self.handles, dtype=np.int64).tobytes(),
                 np.asarray(self.targets, dtype=np.float32).tobytes(), roi, float(np.float32(self.roi_radius)),
                 self.units, self.rotation_iterations)
+
+
+def work(n, models):
+    """Vertex solves a decoder runs to regenerate ``models`` (an iterable of DeformModel) on ``n`` vertices."""
+    models = list(models)
+    solves = sum(m.rotation_iterations + 1 for m in models)
+    setups = {m.key(): m.rotation_iterations + 1 for m in models if m.units}
+    return n * (solves + 2 * sum(setups.values()))
+
+
+def budget_problem(n, models):
+    """Why a decoder would refuse to regenerate ``models`` on ``n`` vertices, or None."""
+    models = list(models)
+    for m in models:
+        if not (0 <= m.units <= MAX_UNITS and 0 <= m.rotation_iterations <= MAX_ROTATION_ITERATIONS):
+            return (f"a model layer has {m.units} units and {m.rotation_iterations} rotation iterations "
+                    f"(at most {MAX_UNITS} and {MAX_ROTATION_ITERATIONS})")
+    deformations = len({m.key() for m in models})
+    if deformations > MAX_DEFORMATIONS:
+        return f"{deformations} deformations are model-coded; a stream holds at most {MAX_DEFORMATIONS}"
+    cost = work(n, models)
+    if cost > MAX_MODEL_WORK:
+        return (f"regenerating the model layers takes {cost:,} vertex solves; a stream allows "
+                f"{MAX_MODEL_WORK:,} (fewer layers, vertices or rotation iterations)")
+    return None
 
 
 def _indices(values):
@@ -86,6 +123,9 @@ def read(data, k, n, earlier):
     roi_radius, units, iterations = r.unpack("<fBB")
     if not (np.isfinite(roi_radius) and 0 < roi_radius <= 1):
         raise OwvError(f"model layer {k} has region radius {roi_radius}")
+    if units > MAX_UNITS or iterations > MAX_ROTATION_ITERATIONS:
+        raise OwvError(f"model layer {k} has {units} units and {iterations} rotation iterations "
+                       f"(at most {MAX_UNITS} and {MAX_ROTATION_ITERATIONS})")
     handles = _read_indices(r, n)
     if len(handles) == 0:
         raise OwvError(f"model layer {k} has no handles")

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from . import sequence_codec
+from . import model_layers, sequence_codec
 from .bake import bake_matrix
 from .close_holes import fill_matrix
 from .metrics import bits_per_vertex_frame, sequence_errors
@@ -50,10 +50,15 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     Returns
     -------
     encoded : sequence_codec.EncodedSequence
-    report : dict   totals (bytes, bpvf, psnr, kg_error) and one entry per layer
+    report : dict   totals (bytes, bpvf, psnr, kg_error), why the given models were not used
+                    (``model_coding_skipped``, or None) and one entry per layer
     """
     frames = check_frames(frames, encoder.R.shape[0])
     options["progress"] = progress
+    # model coding only saves bytes: past what a decoder may be asked to run, code geometry instead
+    skipped = model_layers.budget_problem(frames.shape[1], (options.get("models") or {}).values())
+    if skipped:
+        options["models"] = {}
     if step is not None:
         encoded = encoder.encode(frames, step, **options)
     else:
@@ -70,5 +75,5 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
               "bpvf": bits_per_vertex_frame(len(encoded.data), n, T),
               "bpvf_without_mesh": bits_per_vertex_frame(len(encoded.data) - mesh_bytes, n, T),
               "psnr": errors["psnr"], "kg_error": errors["kg_error"], "max_error": errors["max_error"],
-              "layers": layers}
+              "model_coding_skipped": skipped, "layers": layers}
     return encoded, report

@@ -238,6 +238,9 @@ class SequenceEncoder:
         data += owv_stream.chunk("MESH", self.mesh_payload)
         decoded = np.empty_like(frames)
         infos, models, deformers = [], dict(models or {}), {}
+        too_costly = model_layers.budget_problem(frames.shape[1], models.values())
+        if too_costly:
+            raise ValueError(too_costly)
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
@@ -416,22 +419,32 @@ def decode_sequence(data, progress=None):
         raise OwvError(f"sequence stream has chunks other than its {header.layers} layer chunks")
     if not frame_chunks:
         raise OwvError("sequence stream holds no layer")
-    R = readback_matrix_uv(uv, header.size)
     n = header.vertices
-    frames = np.empty((len(frame_chunks), n, 3))
-    model_coded, deformers = {}, {}
+    model_coded = {}  # every model is read and its cost bounded before any layer is decoded
     for k, (kind, payload, _) in enumerate(frame_chunks):
         if kind == "MODL":
             model = model_layers.read(payload, k, n, model_coded)
             if _is_intra(k, header) or model.reference in model_coded:
                 raise OwvError(f"layer {k} is model-coded where the stream needs geometry")
+            model_coded[k] = model
+    too_costly = model_layers.budget_problem(n, model_coded.values())
+    if too_costly:
+        raise OwvError(too_costly)
+    R = readback_matrix_uv(uv, header.size)
+    frames = np.empty((len(frame_chunks), n, 3))
+    deformers = {}
+    for k, (kind, payload, _) in enumerate(frame_chunks):
+        if kind == "MODL":
+            model = model_coded[k]
             try:
                 frames[k] = model_layers.regenerate(model, frames[model.reference], faces, deformers)
             except (ValueError, RuntimeError, np.linalg.LinAlgError) as error:  # RuntimeError: a singular system
                 raise OwvError(f"model layer {k}: {error}") from None
-            model_coded[k] = model
+            if not np.isfinite(frames[k]).all():
+                raise OwvError(f"model layer {k} regenerates to non-finite positions")
         else:
-            frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded)
+            with np.errstate(over="ignore", invalid="ignore"):  # overflowing layers are refused inside
+                frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded)
         if progress:
             progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
@@ -462,4 +475,6 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded):
     V += _unpack_ints(r, 3 * header.vertices).reshape(-1, 3) * header.step
     if r.offset != len(payload):
         raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")
+    if not np.isfinite(V).all():
+        raise OwvError(f"layer {k} decodes to non-finite positions (its steps or coefficients overflow)")
     return V

@@ -7,10 +7,12 @@ import bpy
 import numpy as np
 from bpy.props import EnumProperty, FloatProperty, IntProperty, StringProperty
 
+from ..core.model_layers import MAX_ROTATION_ITERATIONS, MAX_UNITS
 from . import common, jobs
 
 DEFORM_PREFIX = "OW Deform "
 HANDLES_GROUP, ROI_GROUP, FEATURES_GROUP = "OW Handles", "OW ROI", "OW Features"
+MAX_LAYERS = 256
 MODES = (
     ("HANDLES", "Handles", "Move the 'OW Handles' vertices to their targets; the rest follows with its details"),
     ("MORPH", "Morph to Mesh", "Morph onto another parameterized mesh of any connectivity: 'OW Features' on both "
@@ -95,11 +97,12 @@ class OCTAWAVE_OT_deform(common.SelectedMeshesOperator, jobs.JobOperator, bpy.ty
                               description="Where the handle vertices go")
     target_name: StringProperty(name="Target Name", default="",
                                 description="The shape key or the object the handle targets come from")
-    layers: IntProperty(name="Layers", default=5, min=1, max=256,
+    layers: IntProperty(name="Layers", default=5, min=1, max=MAX_LAYERS,
                         description="Intermediate deformations written as shape keys, at t = 1/K … 1")
-    wavelets: IntProperty(name="Wavelet Units", default=15, min=0, max=100,
+    wavelets: IntProperty(name="Wavelet Units", default=15, min=0, max=MAX_UNITS,
                           description="Hidden units of the wavelet network that guides the solve (0: no network)")
-    rotation_iterations: IntProperty(name="Rotation Iterations", default=10, min=0, max=100,
+    rotation_iterations: IntProperty(name="Rotation Iterations", default=10, min=0,
+                                     max=MAX_ROTATION_ITERATIONS,
                                      description="Times the local rotations are re-estimated from the solution per layer")
     roi_radius: FloatProperty(name="Region Radius", default=0.25, min=0.001, max=1.0,
                               description="Without an 'OW ROI' group: edge-path distance from the handles, as a "

@@ -257,8 +257,10 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
             text = json.dumps(report)
             obj.octawave.sequence_json = text
             target.octawave.sequence_json = text
+            skipped = report["model_coding_skipped"]
             return (f"{report['layers_count']} layers, {report['bytes']} bytes ({report['bpvf']:.2f} bpvf), "
-                    f"psnr {report['psnr']:.1f} dB, KG {report['kg_error']:.3f} %")
+                    f"psnr {report['psnr']:.1f} dB, KG {report['kg_error']:.3f} %"
+                    + (f"; layers coded as geometry, not as their deformation: {skipped}" if skipped else ""))
 
         return compute, apply
 

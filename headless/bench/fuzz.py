@@ -87,6 +87,12 @@ def mutations(data, rng, count, header="HEAD"):
             yield "random header", owv_stream.header_bytes() + owv_stream.chunk(header, payload) + rest
 
 
+def _finite(decoded):
+    """Whether every float array of a decode result (positions, frames, vertex positions) is finite."""
+    arrays = [a for a in vars(decoded).values() if isinstance(a, np.ndarray) and a.dtype.kind == "f"]
+    return all(np.isfinite(a).all() for a in arrays)
+
+
 def run(args):
     total = 1000 if args.quick else 10_000
     tables = []
@@ -100,7 +106,9 @@ def run(args):
             row["cases"] += 1
             started = time.perf_counter()
             try:
-                decode(blob)
+                decoded = decode(blob)
+                if not _finite(decoded):
+                    raise ArithmeticError("a decoded layer has non-finite positions")
                 row["decoded"] += 1
             except OwvError:
                 row["refused"] += 1
@@ -113,7 +121,8 @@ def run(args):
         rows = [[kind, r["cases"], r["decoded"], r["refused"], r["crashes"], r["slowest"]]
                 for kind, r in sorted(stats.items())]
         tables.append({"title": f"{total} mutated {name} streams of {len(data)} bytes (peak traced memory "
-                                f"{peak / 2 ** 20:.1f} MiB; goal: 0 crashes, no decode over 2 s, under 1 GiB)",
+                                f"{peak / 2 ** 20:.1f} MiB; goal: 0 crashes — errors other than a refusal, or "
+                                "non-finite decoded positions — no decode over 2 s, under 1 GiB)",
                        "columns": ["mutation", "cases", "decoded", "refused", "crashes", "slowest decode (s)"],
                        "rows": rows})
     return tables

@@ -58,11 +58,14 @@ def run(args):
 
     from addon.blender import mesh_bridge
     from addon.core.mesh_files import write_obj
-    from addon.operators.deform import FEATURES_GROUP, HANDLES_GROUP, ROI_GROUP
+    from addon.core.model_layers import MAX_ROTATION_ITERATIONS, MAX_UNITS
+    from addon.operators.deform import FEATURES_GROUP, HANDLES_GROUP, MAX_LAYERS, ROI_GROUP
     from addon.operators.parameterize import SPHERE_ATTRIBUTE
 
-    if args.layers < 1 or args.wavelets < 0 or args.rotation_iterations < 0:
-        raise Refused("--layers must be at least 1, --wavelets and --rotation-iterations at least 0")
+    if (not 1 <= args.layers <= MAX_LAYERS or not 0 <= args.wavelets <= MAX_UNITS
+            or not 0 <= args.rotation_iterations <= MAX_ROTATION_ITERATIONS):
+        raise Refused(f"--layers must be 1 to {MAX_LAYERS}, --wavelets 0 to {MAX_UNITS}, "
+                      f"--rotation-iterations 0 to {MAX_ROTATION_ITERATIONS}")
     to_blend = args.out.lower().endswith(".blend")
     if not to_blend and os.path.exists(args.out) and not os.path.isdir(args.out):
         raise Refused(f"--out must be a folder or a .blend file, not {args.out}")

@@ -67,6 +67,14 @@ def test_bad_constraints_are_refused(sphere):
         LaplacianEditor(V, F, [3, 3])
 
 
+def test_a_rest_mesh_with_a_triangle_collapsed_to_a_point_is_refused(sphere):
+    V, F = sphere
+    V = V.copy()
+    V[F[0]] = V[F[0, 0]]  # its neighbours keep one corner apart: zero area, unbounded cotangents
+    with np.errstate(all="raise"), pytest.raises(ValueError, match="collapsed"):
+        LaplacianEditor(V, F, [5])
+
+
 def test_region_grows_by_edge_path_distance(sphere):
     V, F = sphere
     top = int(np.argmax(V[:, 2]))

@@ -204,3 +204,61 @@ def test_model_coded_layers_are_regenerated_by_the_decoder(sphere, encoder):
         assert np.abs(decoded.frames[k] - frames[k]).max() < 20 * 1e-5
     with pytest.raises(ValueError, match="cannot be model-coded"):
         encoder.encode(frames, 1e-5, models={0: models[1]})
+
+
+@pytest.fixture(scope="module")
+def model_coded(sphere, encoder):
+    """A rest layer and three layers model-coded as one handle edit of it: (frames, models, stream)."""
+    from addon.core.model_layers import DeformModel
+
+    V = sphere[0]
+    handles = np.argsort(V[:, 2])[-6:]
+    targets = V[handles] + [0.2, 0.0, 0.0]
+    models = {k: DeformModel(0, k / 3, handles, targets, None, 1.0, 0, 4) for k in (1, 2, 3)}
+    frames = np.stack([V] * 4)
+    return frames, models, encoder.encode(frames, 1e-4, models=models).data
+
+
+def _with_model_chunk(data, k, model):
+    """``data`` with layer ``k``'s MODL chunk replaced by ``model``'s (its CRC made right)."""
+    from addon.core import model_layers, owv_stream
+
+    chunks = owv_stream.read_chunks(data)
+    return owv_stream.header_bytes() + b"".join(
+        owv_stream.chunk(kind, model_layers.payload(k, model) if i == k + 2 else body)
+        for i, (kind, body, _) in enumerate(chunks))
+
+
+def test_a_model_layer_beyond_the_operators_limits_is_refused(model_coded):
+    from dataclasses import replace
+
+    frames, models, data = model_coded
+    sc.decode_sequence(_with_model_chunk(data, 1, models[1]))  # the rebuilt stream itself is fine
+    for change in ({"units": 255}, {"rotation_iterations": 101}):
+        with pytest.raises(OwvError, match="at most 100 and 100"):
+            sc.decode_sequence(_with_model_chunk(data, 1, replace(models[1], **change)))
+
+
+def test_model_layers_costing_more_than_the_budget_are_refused_before_any_solve(model_coded, encoder, monkeypatch):
+    from addon.core import model_layers
+
+    frames, models, data = model_coded
+    n = frames.shape[1]
+    assert model_layers.work(n, models.values()) == n * 3 * 5  # no network: no setup solves
+    monkeypatch.setattr(model_layers, "MAX_MODEL_WORK", n * 3 * 5 - 1)
+    monkeypatch.setattr(model_layers, "regenerate", lambda *args: pytest.fail("a solve ran"))
+    with pytest.raises(OwvError, match="vertex solves"):
+        sc.decode_sequence(data)
+    with pytest.raises(ValueError, match="vertex solves"):
+        encoder.encode(frames, 1e-4, models=models)
+
+
+def test_compress_sequence_codes_geometry_when_the_models_cost_too_much(model_coded, encoder, monkeypatch):
+    from addon.core import model_layers
+
+    frames, models, _ = model_coded
+    monkeypatch.setattr(model_layers, "MAX_MODEL_WORK", 1)
+    encoded, report = compress_sequence(encoder, frames, step=1e-4, models=models)
+    assert "vertex solves" in report["model_coding_skipped"]
+    assert not any(layer["model_coded"] for layer in report["layers"])
+    assert sc.decode_sequence(encoded.data).frames.shape == frames.shape

@@ -86,3 +86,16 @@ def test_sequence_size_limits_name_the_numbers():
     assert sequence_codec.size_problem(5261, 19) is None
     assert "split the sequence" in sequence_codec.size_problem(1 << 20, 40)
     assert "at most 4,194,304 vertices" in sequence_codec.size_problem(compress.MAX_VERTICES + 1, 1)
+
+
+def test_coefficients_that_overflow_the_quantizer_are_refused():
+    from dataclasses import replace
+
+    from headless.bench.fuzz import ellipsoid_stream
+
+    chunks = owv_stream.read_chunks(ellipsoid_stream())
+    header, _ = compress._read_header(chunks[0][1])
+    forged = owv_stream.header_bytes() + owv_stream.chunk("HEAD", compress._header_payload(replace(header, step=1e308)))
+    forged += b"".join(owv_stream.chunk(kind, body) for kind, body, _ in chunks[1:])
+    with np.errstate(all="raise"), pytest.raises(OwvError, match="non-finite"):
+        compress.decode(forged)

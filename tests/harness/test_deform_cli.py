@@ -41,6 +41,9 @@ def test_deform_harness_refuses_bad_handle_files(tmp_path, data):
     result = harness("deform", mesh, "--target", data("meshes", "bunny.obj"), "--handles", str(tmp_path / "h.txt"),
                      "-o", str(tmp_path / "o"))
     assert result.returncode == 2 and "same vertices" in result.stderr
+    result = harness("deform", mesh, "--target", mesh, "--handles", str(tmp_path / "h.txt"), "--wavelets", "101",
+                     "-o", str(tmp_path / "o"))
+    assert result.returncode == 2 and "--wavelets 0 to 100" in result.stderr  # what a stream may ask a decoder to train
 
 
 def test_deform_harness_morphs_onto_other_connectivity(tmp_path, data):
