@@ -66,7 +66,7 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
     notify(0.0, "initial embedding")
     S, init = initial_embedding(V, work_F, reweightings=REWEIGHTINGS if method == "trsp" else 0)
     init_seconds = time.perf_counter() - started
-    report = {"method": method, "init_seconds": init_seconds, "init_pin": init.pin, "init_solver": init.solver,
+    report = {"method": method, "init_seconds": init_seconds, "init_pin": init.pin,
               "reweightings": init.reweightings, "inward_faces": inward}
     if init.flips:
         raise ParameterizationError(

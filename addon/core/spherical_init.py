@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from scipy.optimize import minimize_scalar
 from scipy.sparse.csgraph import dijkstra
 
@@ -20,18 +19,9 @@ from .topology import boundary_loops, edge_table
 from .vector import cross
 
 
-# Free vertices above which the Tutte systems use SuperLU's symmetric mode: it factorizes a
-# 250k-vertex system 3× faster (2.0 s vs 6.5 s) than the default column ordering. Below, the
-# column ordering stays: the two differ in the last digits, which the area re-solves grow into
-# visibly different sphere maps, and every shared mesh's map and morph result was measured
-# with it (morphing between two shapes needs their maps to agree).
-SYMMETRIC_SOLVE_ABOVE = 100_000
-
-
 @dataclass
 class InitReport:
     pin: str  # "face" or "extremity loop"
-    solver: str  # "column" or "symmetric" (SuperLU ordering of the Tutte systems)
     reweightings: int
     log_area_spread: float  # Σ share_t · (log area ratio_t)², 0 for an area-preserving map
     flips: int
@@ -55,7 +45,9 @@ class _TutteSolver:
     """Tutte embedding with pinned vertices, for any positive edge weights.
 
     ``pinned`` vertices sit at ``pinned_xy`` (on the unit circle); every other vertex is the
-    weighted average of its neighbours. ``cap`` lists the vertices of the second disk, lifted
+    weighted average of its neighbours: a symmetric positive definite system on the free
+    vertices, factorized in SuperLU's symmetric mode (2–3× faster than its default column
+    ordering: 5k / 50k free vertices 0.08 / 1.7 s → 0.04 / 0.7 s). ``cap`` lists the vertices of the second disk, lifted
     by :func:`lift_to_sphere` into the cap the pinned loop bounds.
     """
 
@@ -66,7 +58,6 @@ class _TutteSolver:
         self.free = np.setdiff1d(np.arange(n), self.pinned)
         self.cap = np.asarray(cap, dtype=np.int64)
         self.table = edge_table(F)
-        self.ordering = "symmetric" if len(self.free) > SYMMETRIC_SOLVE_ABOVE else "column"
 
     def solve(self, weights):
         e0, e1 = self.table.edges[:, 0], self.table.edges[:, 1]
@@ -76,10 +67,7 @@ class _TutteSolver:
         rhs = -(L[self.free][:, self.pinned] @ self.pinned_xy)
         X = np.empty((self.n, 2))
         X[self.pinned] = self.pinned_xy
-        if self.ordering == "symmetric":
-            X[self.free] = spd_solver(L_free)(rhs)
-        else:
-            X[self.free] = spla.splu(L_free).solve(rhs)
+        X[self.free] = spd_solver(L_free)(rhs)
         return X
 
 
@@ -292,8 +280,7 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
             solver = _TutteSolver(F, n, *split)
             S, spread, done = _reweighted(F, share, solver, reweightings, gamma)
             pin = "extremity loop"
-    return S, InitReport(pin=pin, solver=solver.ordering, reweightings=done, log_area_spread=spread,
-                         flips=_flips(S, F))
+    return S, InitReport(pin=pin, reweightings=done, log_area_spread=spread, flips=_flips(S, F))
 
 
 def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):

@@ -46,7 +46,7 @@ done = time.perf_counter()
 print(json.dumps({"faces": len(F), "vertices": len(V), "parameterize_s": parameterized - started,
                   "bake_compress_s": done - parameterized, "init_s": report["init_seconds"],
                   "optimize_s": report.get("optimize_seconds", 0.0), "iterations": report.get("iterations", 0),
-                  "solver": report["init_solver"], "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "flips": report["flips"], "within_4x": report["within_4x"], "psnr_20": layers[-1]["psnr"],
                   "bytes": len(encoded.data)}))
 """
@@ -85,14 +85,14 @@ def run(args):
         r["per_iteration_s"] = r["optimize_s"] / max(r["iterations"], 1)
         sizes.append(r)
         rest = r["parameterize_s"] - r["init_s"] - r["optimize_s"]
-        rows.append([r["faces"], r["vertices"], r["parameterize_s"], r["init_s"], r["solver"], r["optimize_s"],
+        rows.append([r["faces"], r["vertices"], r["parameterize_s"], r["init_s"], r["optimize_s"],
                      r["iterations"], rest, r["bake_compress_s"], r["peak_mib"], r["flips"], r["within_4x"],
                      r["psnr_20"], r["bytes"]])
         print(f"  {r['faces']} faces: {r['parameterize_s']:.1f} s + {r['bake_compress_s']:.1f} s, {r['peak_mib']:.0f} MiB",
               flush=True)
     return [{"title": f"Scale (each size in its own process; trust region capped at {ITERATIONS} iterations; this "
                       f"machine maps fresh memory at {256 / touch:.0f} MiB/s; goal: 500k faces in 8 GiB)",
-             "columns": ["faces", "vertices", "parameterize s", "start s", "Tutte solver", "trust region s",
+             "columns": ["faces", "vertices", "parameterize s", "start s", "trust region s",
                          "iterations", "energy set-up and quality s", "bake + compress s", "peak RSS MiB", "flips",
                          "within 4×", "psnr at 20 %", "stream bytes"],
              "rows": rows},

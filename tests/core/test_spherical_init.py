@@ -1,7 +1,6 @@
 import numpy as np
 
-from addon.core import spherical_init
-from addon.core.spherical_init import _FaceRegions, initial_embedding
+from addon.core.spherical_init import _FaceRegions
 from addon.core.topology import vertex_fan_counts
 from tests import shapes
 
@@ -37,13 +36,3 @@ def test_spanning_faces_are_the_ones_with_a_chord():
     pair = np.zeros(len(F), dtype=bool)
     pair[[first, neighbour]] = True  # all four corners are on its boundary: the spoke is a chord
     assert np.array_equal(regions.spanning(pair), pair)
-
-
-def test_symmetric_solves_give_the_same_bijective_start(monkeypatch):
-    V, F = shapes.icosphere(3)
-    V = V * np.array([1.5, 1.0, 0.7])
-    S_column, column = initial_embedding(V, F, reweightings=2)
-    monkeypatch.setattr(spherical_init, "SYMMETRIC_SOLVE_ABOVE", 0)
-    S_symmetric, symmetric = initial_embedding(V, F, reweightings=2)
-    assert (column.solver, symmetric.solver) == ("column", "symmetric")
-    assert symmetric.flips == 0 and np.allclose(S_symmetric, S_column, atol=1e-8)
