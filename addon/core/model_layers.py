@@ -14,12 +14,12 @@ from . import varint
 from .owv_stream import OwvError, Reader
 
 
-# What a decoder runs for a model is bounded (a 300-byte stream could otherwise ask for hours of
+# What a decoder runs for models is bounded (a 300-byte stream could otherwise ask for hours of
 # solves): the deform operator's own limits on units and rotation iterations, a few distinct
-# deformations per stream, and MAX_MODEL_WORK vertex solves in all — the setup of a deformation
-# with a network costs two layers' worth (its network and identity starts are both tried). About 13 µs per vertex
-# solve here, so a stream at the limit regenerates in about 3½ minutes; the default deformation
-# (5 layers, 10 iterations) stays within it up to 200k vertices. Encoders code layers beyond it as geometry.
+# deformations per stream, and MAX_MODEL_WORK vertex solves in all, a deformation with a network
+# costing two layers' worth to set up (its network and identity starts are both solved). At about
+# 13 µs per vertex solve (fandisk, 2-core machine) the limit is about 3½ minutes; the default
+# deformation (5 layers, 10 iterations) fits up to 218k vertices. Encoders code the rest as geometry.
 MAX_UNITS = 100
 MAX_ROTATION_ITERATIONS = 100
 MAX_DEFORMATIONS = 16
@@ -123,9 +123,6 @@ def read(data, k, n, earlier):
     roi_radius, units, iterations = r.unpack("<fBB")
     if not (np.isfinite(roi_radius) and 0 < roi_radius <= 1):
         raise OwvError(f"model layer {k} has region radius {roi_radius}")
-    if units > MAX_UNITS or iterations > MAX_ROTATION_ITERATIONS:
-        raise OwvError(f"model layer {k} has {units} units and {iterations} rotation iterations "
-                       f"(at most {MAX_UNITS} and {MAX_ROTATION_ITERATIONS})")
     handles = _read_indices(r, n)
     if len(handles) == 0:
         raise OwvError(f"model layer {k} has no handles")
