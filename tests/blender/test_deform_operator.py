@@ -170,3 +170,18 @@ def test_deformation_layers_are_stored_model_coded(capsule, tmp_path):
     for k in range(1, 5):
         np.testing.assert_allclose(mesh_bridge.shape_key_positions(copy.data.shape_keys.key_blocks[f"OW Frame {k}"]),
                                    mesh_bridge.shape_key_positions(keys[f"OW Deform {k}"]), atol=2 * report["step"])
+
+
+def test_deformation_layers_too_costly_to_regenerate_are_stored_as_geometry(capsule, tmp_path, monkeypatch):
+    from addon.core import model_layers
+
+    obj, top, _ = capsule
+    bpy.ops.octawave.parameterize(add_shape_key=False)
+    mesh_bridge.write_shape_key(obj, "Bent", bent(obj, top))
+    bpy.ops.octawave.deform(target_kind="SHAPE_KEY", target_name="Bent", layers=2, roi_radius=1.0)
+    monkeypatch.setattr(model_layers, "MAX_MODEL_WORK", len(obj.data.vertices))  # less than one layer's solves
+    path = str(tmp_path / "deform.owv")
+    assert bpy.ops.octawave.compress_sequence(source="DEFORM", filepath=path, target_psnr=65.0) == {"FINISHED"}
+    report = stored_report(obj, "sequence")
+    assert "vertex solves" in report["model_coding_skipped"]
+    assert not any(layer["model_coded"] for layer in report["layers"]) and len(report["layers"]) == 3
