@@ -173,8 +173,11 @@ def test_deformation_layers_are_stored_model_coded(capsule, tmp_path):
 
 
 def test_deformation_layers_too_costly_to_regenerate_are_stored_as_geometry(capsule, tmp_path, monkeypatch):
-    from addon.core import model_layers
+    import importlib
 
+    from tests.blender.conftest import registered_package
+
+    model_layers = importlib.import_module(registered_package() + ".core.model_layers")  # what the operator runs
     obj, top, _ = capsule
     bpy.ops.octawave.parameterize(add_shape_key=False)
     mesh_bridge.write_shape_key(obj, "Bent", bent(obj, top))
