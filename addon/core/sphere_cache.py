@@ -7,6 +7,7 @@ treated as untrusted: a cached map must have the right shape, be finite and lie 
 sphere, or it is ignored (and replaced by the next store).
 """
 
+import ast
 import hashlib
 import io
 import json
@@ -18,15 +19,30 @@ import numpy as np
 
 from .atomic_file import write_atomically
 
-_CODE = ("parameterize.py", "spherical_init.py", "trust_region.py", "distortion_energy.py", "sphere_quality.py",
-         "vector.py")
 MAX_BYTES = 512 * 2 ** 20  # the oldest entries go once the folder holds more than this
+
+
+def parameterization_sources(root="parameterize.py"):
+    """Names of the core modules a sphere map depends on: ``root`` and, transitively, every
+    module it imports from this package — sorted, so the digest does not depend on walk order."""
+    here = Path(__file__).parent
+    found, pending = set(), [root]
+    while pending:
+        name = pending.pop()
+        if name in found:
+            continue
+        found.add(name)
+        for node in ast.walk(ast.parse((here / name).read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                modules = [node.module] if node.module else [alias.name for alias in node.names]
+                pending.extend(module.split(".")[0] + ".py" for module in modules)
+    return sorted(found)
 
 
 def _code_digest():
     digest = hashlib.sha256()
     here = Path(__file__).parent
-    for name in _CODE:
+    for name in parameterization_sources():
         digest.update((here / name).read_bytes())
     return digest.hexdigest()
 

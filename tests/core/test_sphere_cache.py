@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from addon.core.sphere_cache import SphereCache, cache_key
+from addon.core.sphere_cache import SphereCache, cache_key, parameterization_sources
 from tests import shapes
 
 
@@ -31,6 +31,13 @@ def test_keys_follow_surface_and_settings():
     assert key != cache_key(moved, F, method="trsp", iterations=100)
     assert key != cache_key(V, F[:, ::-1], method="trsp", iterations=100)
     assert key != cache_key(V, F, method="trsp", iterations=99)
+
+
+def test_the_code_digest_covers_every_module_a_map_depends_on():
+    sources = parameterization_sources()
+    # spherical_init solves its Tutte systems through sparse_spd and finds boundaries with topology
+    assert {"parameterize.py", "spherical_init.py", "trust_region.py", "sparse_spd.py", "topology.py"} <= set(sources)
+    assert "compress.py" not in sources and sources == sorted(sources)
 
 
 def test_unusable_entries_are_misses(tmp_path):
