@@ -53,8 +53,10 @@ def work(n, models):
     return n * (solves + 2 * sum(setups.values()))
 
 
-def budget_problem(n, models):
-    """Why a decoder would refuse to regenerate ``models`` on ``n`` vertices, or None."""
+def budget_problem(n, models, other_solves=0):
+    """Why a decoder would refuse to regenerate ``models`` on ``n`` vertices, or None.
+
+    ``other_solves``: vertex solves the stream asks for besides (handle-predicted layers)."""
     models = list(models)
     for m in models:
         if not (0 <= m.units <= MAX_UNITS and 0 <= m.rotation_iterations <= MAX_ROTATION_ITERATIONS):
@@ -63,20 +65,22 @@ def budget_problem(n, models):
     deformations = len({m.key() for m in models})
     if deformations > MAX_DEFORMATIONS:
         return f"{deformations} deformations are model-coded; a stream holds at most {MAX_DEFORMATIONS}"
-    cost = work(n, models)
+    cost = work(n, models) + other_solves
     if cost > MAX_MODEL_WORK:
-        return (f"regenerating the model layers takes {cost:,} vertex solves; a stream allows "
+        return (f"regenerating the model and handle-predicted layers takes {cost:,} vertex solves; a stream allows "
                 f"{MAX_MODEL_WORK:,} (fewer layers, vertices or rotation iterations)")
     return None
 
 
-def _indices(values):
+def pack_indices(values):
+    """Vertex indices (k,) → ``u32 count, u32 length`` and LZMA2 of zigzag varints of their differences."""
     deltas = np.diff(np.asarray(values, dtype=np.int64), prepend=0)
     blob = varint.pack(varint.encode(varint.zigzag(deltas)))
     return struct.pack("<II", len(values), len(blob)) + blob
 
 
-def _read_indices(r, n):
+def read_indices(r, n):
+    """Indices written by :func:`pack_indices`, each checked to be a distinct vertex of ``n``."""
     count, length = r.unpack("<II")
     if count > n:
         raise OwvError(f"{r.what} chunk lists {count} vertices, the mesh has {n}")
@@ -100,8 +104,8 @@ def payload(k, model, shared_with=None):
     roi = model.roi is not None
     return (struct.pack("<IIfBfBB", k, model.reference, model.t, _ROI if roi else 0, model.roi_radius, model.units,
                         model.rotation_iterations)
-            + _indices(model.handles) + np.asarray(model.targets, dtype="<f4").tobytes()
-            + (_indices(model.roi) if roi else b""))
+            + pack_indices(model.handles) + np.asarray(model.targets, dtype="<f4").tobytes()
+            + (pack_indices(model.roi) if roi else b""))
 
 
 def read(data, k, n, earlier):
@@ -123,13 +127,13 @@ def read(data, k, n, earlier):
     roi_radius, units, iterations = r.unpack("<fBB")
     if not (np.isfinite(roi_radius) and 0 < roi_radius <= 1):
         raise OwvError(f"model layer {k} has region radius {roi_radius}")
-    handles = _read_indices(r, n)
+    handles = read_indices(r, n)
     if len(handles) == 0:
         raise OwvError(f"model layer {k} has no handles")
     targets = np.frombuffer(r.take(12 * len(handles)), dtype="<f4").reshape(-1, 3).astype(np.float64)
     if not np.isfinite(targets).all():
         raise OwvError(f"model layer {k} has non-finite handle targets")
-    roi = _read_indices(r, n) if flags & _ROI else None
+    roi = read_indices(r, n) if flags & _ROI else None
     if r.offset != len(data):
         raise OwvError(f"model layer {k} has {len(data) - r.offset} trailing bytes")
     return DeformModel(int(reference), float(t), handles, targets, roi, float(roi_radius), int(units), int(iterations))

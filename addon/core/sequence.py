@@ -50,7 +50,8 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     Returns
     -------
     encoded : sequence_codec.EncodedSequence
-    report : dict   totals (bytes, bpvf, psnr, kg_error), why the given models were not used
+    report : dict   totals (bytes, of which mesh_bytes and handle_bytes for the MESH and HNDL
+                    chunks; bpvf, psnr, kg_error), why the given models were not used
                     (``model_coding_skipped``, or None) and one entry per layer
     """
     frames = check_frames(frames, encoder.R.shape[0])
@@ -67,11 +68,12 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     errors = sequence_errors(frames, encoded.decoded)
     mesh_bytes = len(encoder.mesh_payload) + 12
     layers = [{"layer": info.index, "intra": info.intra, "image_layer": bool(info.image_ratio), "bytes": info.bytes,
-               "bpv": 8.0 * info.bytes / n, "psnr": layer_psnr, "model_coded": info.model}
+               "bpv": 8.0 * info.bytes / n, "psnr": layer_psnr, "model_coded": info.model,
+               "handle_predicted": info.handle_predicted}
               for info, layer_psnr in zip(encoded.layers, errors["psnr_per_layer"])]
     report = {"layers_count": T, "vertices": n, "size": encoder.size, "mode": encoded.header.mode,
               "key_interval": encoded.header.key_interval, "step": encoded.header.step,
-              "bytes": len(encoded.data), "mesh_bytes": mesh_bytes,
+              "bytes": len(encoded.data), "mesh_bytes": mesh_bytes, "handle_bytes": encoded.handle_bytes,
               "bpvf": bits_per_vertex_frame(len(encoded.data), n, T),
               "bpvf_without_mesh": bits_per_vertex_frame(len(encoded.data) - mesh_bytes, n, T),
               "psnr": errors["psnr"], "kg_error": errors["kg_error"], "max_error": errors["max_error"],

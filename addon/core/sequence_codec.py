@@ -8,6 +8,11 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    ``P_c = L_c + Σ_j α_j (D_j,c − L_c) + β·L + γ`` with ``L`` the previous decoded layer.
    The encoder fits α, β, γ by least squares against the true layer and sends them as f32.
    A layer that moves within the span of earlier poses is predicted almost exactly.
+   **Handle prediction.** Poses that bend and turn (articulated or variational deformations)
+   leave no linear prediction close; for them the encoder may send the true positions of a
+   few handles (farthest-point samples of the first layer, listed once in ``HNDL``) as offsets
+   from the linear prediction, and the prediction becomes the group's intra layer deformed by
+   rotation-aware Laplacian editing onto those handles (``core/laplacian_editing.py``).
 2. **Geometry-image layer.** The residual is baked through the shared bake matrix ``B``,
    wavelet transformed, dead-zone quantized with step ``ratio · step`` and read back through
    ``R``. The encoder tries each ratio (and no image layer) and keeps the cheapest.
@@ -27,9 +32,11 @@ import numpy as np
 
 from . import compress, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
 from .bake import readback_matrix_uv
+from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
+from .wavelet_network import farthest_points
 
 MODES = ("intra", "inter")
 DEFAULT_REFERENCES = 8
@@ -38,7 +45,12 @@ DEAD_ZONE = 0.65  # residuals below 0.65 step are dropped: measured 6-11 % fewer
 MAX_LAYERS = 100_000
 MAX_VERTEX_LAYERS = 1 << 25  # vertices × layers: the decoded frames are at most 768 MiB of float64
 MAX_REFERENCES = 64
-_INTRA, _IMAGE = 1, 2  # layer flags
+HANDLE_FRACTION = 0.01  # handles per vertex for handle-predicted layers (cactus: 1 % → 68 dB prediction)
+MIN_HANDLES, MAX_HANDLES = 16, 4096
+PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
+HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
+KEY_STEP_RATIO = 0.25  # an inter stream's intra layers in quarter steps: every later layer inherits their error
+_INTRA, _IMAGE, _HANDLES, _FINE = 1, 2, 4, 8  # layer flags
 
 
 def _dead_zone(x, zone):
@@ -93,6 +105,7 @@ class LayerInfo:
     bytes: int  # bytes of this layer's chunk
     end: int  # stream prefix length through this layer
     model: bool = False  # stored as the handle edit that made it
+    handle_predicted: bool = False  # predicted by Laplacian editing onto handles
 
 
 @dataclass
@@ -101,6 +114,7 @@ class EncodedSequence:
     header: SequenceHeader
     layers: list  # LayerInfo per layer
     decoded: np.ndarray  # (T, n, 3) what the decoder will produce
+    handle_bytes: int = 0  # of the HNDL chunk (0: no layer is handle-predicted)
 
 
 @dataclass
@@ -190,6 +204,39 @@ def _apply_predictor(references, coefficients):
                             for c, (base, M) in enumerate(_design(references, c) for c in range(3))])
 
 
+def choose_handles(rest, fraction):
+    """Sorted farthest-point handles (h,) of the first layer ``rest`` (n, 3), or None for none."""
+    if not 0 <= fraction <= 0.25:
+        raise ValueError(f"the handle fraction must be between 0 and 0.25, not {fraction}")
+    count = int(np.clip(round(fraction * len(rest)), MIN_HANDLES, MAX_HANDLES))
+    if fraction == 0 or count * 4 > len(rest):
+        return None
+    return np.sort(farthest_points(rest, count))
+
+
+def handle_work(n, layers, groups):
+    """Vertex solves of ``layers`` handle-predicted layers over ``groups`` editors (each
+    editor's factorization counted as two solves)."""
+    return n * (layers * (PREDICTION_ITERATIONS + 1) + 2 * groups)
+
+
+class _HandlePredictor:
+    """Laplacian-editing predictions from handle offsets; one factorized editor per group."""
+
+    def __init__(self, handles, faces):
+        self.handles, self.faces, self.editors = handles, faces, {}
+
+    def predict(self, group, rest, linear, offsets, step):
+        """``rest`` (n, 3) deformed so the handles sit at ``linear[handles] + offsets · step``.
+
+        Raises ValueError or RuntimeError when ``rest`` cannot be edited (collapsed triangles).
+        """
+        if group not in self.editors:
+            self.editors[group] = LaplacianEditor(rest, self.faces, self.handles)
+        targets = linear[self.handles] + offsets * step
+        return self.editors[group].solve(targets, iterations=PREDICTION_ITERATIONS)
+
+
 # --- encoder -------------------------------------------------------------------------------
 
 class SequenceEncoder:
@@ -213,8 +260,12 @@ class SequenceEncoder:
         self.size = size
 
     def encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
-               image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None):
+               image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None,
+               handle_fraction=HANDLE_FRACTION):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.
+
+        ``handle_fraction``: handles per vertex offered to inter layers that a linear prediction
+        misses by more than a step (0: never); a layer uses them only when that is cheaper.
 
         ``models``: {layer: model_layers.DeformModel} for layers stored as the handle edit that
         made them (their rows of ``frames`` are only used to measure them). ``progress(fraction,
@@ -234,13 +285,17 @@ class SequenceEncoder:
         header = SequenceHeader(frames.shape[1], len(frames), self.size, self.lay.wavelet, self.lay.levels,
                                 float(step), 0.5 * (lo + hi), mode, int(key_interval) if mode == "inter" else 1,
                                 int(references), int(frame_start), float(fps))
-        data = bytearray(owv_stream.header_bytes() + owv_stream.chunk("SEQH", _header_payload(header)))
-        data += owv_stream.chunk("MESH", self.mesh_payload)
+        n = frames.shape[1]
         decoded = np.empty_like(frames)
         infos, models, deformers = [], dict(models or {}), {}
-        too_costly = model_layers.budget_problem(frames.shape[1], models.values())
+        too_costly = model_layers.budget_problem(n, models.values())
         if too_costly:
             raise ValueError(too_costly)
+        handles = choose_handles(frames[0], handle_fraction) if mode == "inter" else None
+        predictor = _HandlePredictor(handles, self.faces) if handles is not None else None
+        solves_left = model_layers.MAX_MODEL_WORK - model_layers.work(n, models.values())
+        uneditable, edited = set(), set()  # groups whose rest cannot be edited; groups a layer edited
+        data = bytearray()  # the layer chunks; the stream's head is known only at the end
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
@@ -262,21 +317,53 @@ class SequenceEncoder:
                     coefficients = np.zeros((3, 0), np.float32)
                     prediction = np.broadcast_to(header.centre, target.shape)
                 else:
-                    refs = [decoded[j] for j in _reference_indices(k, header, models)]
-                    coefficients, prediction = _fit_predictor(refs, target)
+                    group, *_ = indices = _reference_indices(k, header, models)
+                    coefficients, prediction = _fit_predictor([decoded[j] for j in indices], target)
                 payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
-                                                                 image_ratios)
+                                                                 image_ratios, fine=intra and mode == "inter")
+                cost = 0 if intra else handle_work(n, 1, group not in edited)
+                if (predictor is not None and not intra and group not in uneditable and cost <= solves_left
+                        and np.sqrt(np.mean((target - prediction) ** 2)) > step):
+                    try:
+                        trial = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
+                                                        target, step, image_ratios)
+                    except (ValueError, RuntimeError):  # collapsed triangles in the group's rest layer
+                        uneditable.add(group)
+                    else:
+                        if len(trial[0]) < len(payload):
+                            (payload, decoded[k], ratio), solves_left = trial, solves_left - cost
+                            edited.add(group)
                 data += owv_stream.chunk("FRAM", payload)
-                infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data)))
+                infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data),
+                                       handle_predicted=bool(payload[4] & _HANDLES)))
             if progress:
                 progress((k + 1) / len(frames), f"layer {k + 1} of {len(frames)}")
-        return EncodedSequence(bytes(data), header, infos, decoded)
+        head = bytearray(owv_stream.header_bytes() + owv_stream.chunk("SEQH", _header_payload(header)))
+        head += owv_stream.chunk("MESH", self.mesh_payload)
+        handle_chunk = owv_stream.chunk("HNDL", model_layers.pack_indices(handles)) if edited else b""
+        head += handle_chunk
+        for info in infos:
+            info.end += len(head)
+        return EncodedSequence(bytes(head + data), header, infos, decoded, len(handle_chunk))
 
-    def _code_residual(self, k, intra, coefficients, prediction, target, step, image_ratios):
+    def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios):
+        """Layer ``k`` coded on a handle prediction: the handles' offsets from the ``linear``
+        prediction in ``HANDLE_STEP_RATIO`` steps, then the residual as usual."""
+        handles = predictor.handles
+        handle_step = step * HANDLE_STEP_RATIO
+        offsets = np.rint((target[handles] - linear[handles]) / handle_step).astype(np.int64)
+        edit = predictor.predict(group, rest, linear, offsets, handle_step)
+        return self._code_residual(k, False, coefficients, edit, target, step, image_ratios, offsets)
+
+    def _code_residual(self, k, intra, coefficients, prediction, target, step, image_ratios, offsets=None,
+                       fine=False):
         """The cheapest of: vertex residual only, or an image layer at each ratio plus the rest.
 
         Candidates are ranked by an entropy estimate, so only the chosen one is packed.
+        ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
+        at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers).
         """
+        step = step * KEY_STEP_RATIO if fine else step
         residual = target - prediction
         qv = _dead_zone(residual / step, DEAD_ZONE)
         candidates = [(_estimated_bits(qv), 0.0, None, qv)]
@@ -293,8 +380,12 @@ class SequenceEncoder:
                 break
             candidates.append((bits, ratio, (image_step, q, approximation), qv))
         _, ratio, image, qv = min(candidates, key=lambda c: c[0])
-        payload = struct.pack("<IBB", k, (_INTRA if intra else 0) | (_IMAGE if ratio else 0), coefficients.shape[1])
+        flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
+                 | (_FINE if fine else 0))
+        payload = struct.pack("<IBB", k, flags, coefficients.shape[1])
         payload += coefficients.astype("<f4").tobytes()
+        if offsets is not None:
+            payload += _pack_ints(offsets.ravel())
         approximation = 0.0
         if image is not None:
             image_step, q, approximation = image
@@ -414,20 +505,30 @@ def decode_sequence(data, progress=None):
     if len(chunks) < 2 or chunks[1][0] != "MESH":
         raise OwvError("sequence stream has no mesh chunk after its header")
     faces, uv = mesh_chunk.decode_mesh(chunks[1][1], header.vertices)
-    frame_chunks = chunks[2:]
+    n = header.vertices
+    predictor = None
+    if len(chunks) > 2 and chunks[2][0] == "HNDL":
+        predictor = _HandlePredictor(_read_handles(chunks[2][1], n), faces)
+    frame_chunks = chunks[3:] if predictor else chunks[2:]
     if len(frame_chunks) > header.layers or any(kind not in ("FRAM", "MODL") for kind, _, _ in frame_chunks):
         raise OwvError(f"sequence stream has chunks other than its {header.layers} layer chunks")
     if not frame_chunks:
         raise OwvError("sequence stream holds no layer")
-    n = header.vertices
     model_coded = {}  # every model is read and its cost bounded before any layer is decoded
+    edits = []  # (layer, group) of the handle-predicted layers
     for k, (kind, payload, _) in enumerate(frame_chunks):
         if kind == "MODL":
             model = model_layers.read(payload, k, n, model_coded)
             if _is_intra(k, header) or model.reference in model_coded:
                 raise OwvError(f"layer {k} is model-coded where the stream needs geometry")
             model_coded[k] = model
-    too_costly = model_layers.budget_problem(n, model_coded.values())
+        elif len(payload) > 4 and payload[4] & _HANDLES:
+            if predictor is None or _is_intra(k, header):
+                raise OwvError(f"layer {k} asks for a handle prediction the stream cannot give "
+                               "(an intra layer, or no HNDL chunk)")
+            edits.append((k, _reference_indices(k, header)[0]))
+    edit_solves = handle_work(n, len(edits), len({group for _, group in edits}))
+    too_costly = model_layers.budget_problem(n, model_coded.values(), edit_solves)
     if too_costly:
         raise OwvError(too_costly)
     R = readback_matrix_uv(uv, header.size)
@@ -444,19 +545,28 @@ def decode_sequence(data, progress=None):
                 raise OwvError(f"model layer {k} regenerates to non-finite positions")
         else:
             with np.errstate(over="ignore", invalid="ignore"):  # overflowing layers are refused inside
-                frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded)
+                frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor)
         if progress:
             progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
 
 
-def _decode_layer(payload, k, header, lay, R, frames, model_coded):
+def _read_handles(payload, n):
+    r = Reader(payload, "handles")
+    handles = model_layers.read_indices(r, n)
+    if not 1 <= len(handles) <= MAX_HANDLES or r.offset != len(payload):
+        raise OwvError(f"handles chunk lists {len(handles)} handles (1 … {MAX_HANDLES}) or has trailing bytes")
+    return handles
+
+
+def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor):
     r = Reader(payload, f"layer {k}")
     index, flags, p = r.unpack("<IBB")
     if index != k:
         raise OwvError(f"layer chunk {k} says it is layer {index} (chunks out of order)")
     intra = bool(flags & _INTRA)
-    if intra != bool(_is_intra(k, header)) or flags & ~(_INTRA | _IMAGE):
+    if (intra != bool(_is_intra(k, header)) or flags & ~(_INTRA | _IMAGE | _HANDLES | _FINE)
+            or bool(flags & _FINE) != (intra and header.mode == "inter")):
         raise OwvError(f"layer {k} has flags {flags}, which this stream's mode does not allow")
     refs = [] if intra else _reference_indices(k, header, model_coded)
     if p != (0 if intra else len(refs) + 3):
@@ -466,13 +576,19 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded):
         raise OwvError(f"layer {k} has non-finite predictor coefficients")
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
          else _apply_predictor([frames[j] for j in refs], coefficients))
+    if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
+        offsets = _unpack_ints(r, 3 * len(predictor.handles)).reshape(-1, 3)
+        try:
+            V = predictor.predict(refs[0], frames[refs[0]], V, offsets, header.step * HANDLE_STEP_RATIO)
+        except (ValueError, RuntimeError) as error:
+            raise OwvError(f"layer {k} cannot be handle-predicted: {error}") from None
     if flags & _IMAGE:
         (image_step,) = r.unpack("<f")
         if not (np.isfinite(image_step) and image_step > 0):
             raise OwvError(f"layer {k} has an invalid image quantizer step")
         q = _unpack_ints(r, lay.count)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
-    V += _unpack_ints(r, 3 * header.vertices).reshape(-1, 3) * header.step
+    V += _unpack_ints(r, 3 * header.vertices).reshape(-1, 3) * (header.step * (KEY_STEP_RATIO if flags & _FINE else 1))
     if r.offset != len(payload):
         raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")
     if not np.isfinite(V).all():

@@ -112,7 +112,7 @@ def test_report_counts_every_byte(sphere, encoder):
     encoded, report = compress_sequence(encoder, frames, step=1e-3)
     assert report["bytes"] == len(encoded.data)
     assert report["bpvf"] == pytest.approx(8 * len(encoded.data) / (len(frames) * len(sphere[0])))
-    assert report["mesh_bytes"] + sum(layer["bytes"] for layer in report["layers"]) + 6 + 12 + len(
+    assert report["mesh_bytes"] + report["handle_bytes"] + sum(layer["bytes"] for layer in report["layers"]) + 6 + 12 + len(
         sc._header_payload(encoded.header)) == len(encoded.data)
 
 
@@ -262,3 +262,72 @@ def test_compress_sequence_codes_geometry_when_the_models_cost_too_much(model_co
     assert "vertex solves" in report["model_coding_skipped"]
     assert not any(layer["model_coded"] for layer in report["layers"])
     assert sc.decode_sequence(encoded.data).frames.shape == frames.shape
+
+
+@pytest.fixture(scope="module")
+def bending(sphere):
+    """Poses that turn the sphere's top cap by angles that jump back and forth (a variational
+    edit, as the cactus poses are): far from any linear combination of earlier poses."""
+    from addon.core.laplacian_editing import LaplacianEditor
+
+    V, F = sphere[0], sphere[1]
+    top, bottom = np.argsort(V[:, 2])[-20:], np.argsort(V[:, 2])[:20]
+    editor = LaplacianEditor(V, F, np.concatenate([top, bottom]))
+    frames = [V]
+    for angle in (0.8, -0.5, 1.1, -0.9, 0.3):
+        c, s = np.cos(angle), np.sin(angle)
+        turned = (V[top] - [0, 0, 0.5]) @ np.array([[1, 0, 0], [0, c, -s], [0, s, c]]).T + [0, 0, 0.5]
+        frames.append(editor.solve(np.concatenate([turned, V[bottom]]), iterations=5))
+    return np.stack(frames)
+
+
+def test_bending_poses_are_predicted_from_handles(bending, encoder):
+    from addon.core import owv_stream
+
+    step = 1e-3
+    with_handles = encoder.encode(bending, step)
+    linear_only = encoder.encode(bending, step, handle_fraction=0.0)
+    assert any(layer.handle_predicted for layer in with_handles.layers)
+    assert not any(layer.handle_predicted for layer in linear_only.layers)
+    for mine, linear in zip(with_handles.layers, linear_only.layers):  # 1,157 vs 1,864 B and 984 vs 1,336 B here
+        assert mine.bytes < (0.8 if mine.handle_predicted else 1.1) * linear.bytes
+    assert len(with_handles.data) < len(linear_only.data)
+    assert [kind for kind, _, _ in owv_stream.read_chunks(with_handles.data)][:3] == ["SEQH", "MESH", "HNDL"]
+    assert with_handles.handle_bytes > 0 and linear_only.handle_bytes == 0
+    decoded = sc.decode_sequence(with_handles.data).frames
+    np.testing.assert_array_equal(decoded, with_handles.decoded)
+    assert np.abs(decoded - bending).max() <= sc.DEAD_ZONE * step + 1e-12
+    for layer in with_handles.layers:  # every prefix ending at a layer still decodes
+        assert len(sc.decode_sequence(with_handles.data[:layer.end]).frames) == layer.index + 1
+
+
+def _rebuilt(data, change):
+    """``data`` with its chunks passed through ``change(kind, body) → (kind, body) or None``."""
+    from addon.core import owv_stream
+
+    chunks = [change(kind, body) for kind, body, _ in owv_stream.read_chunks(data)]
+    return owv_stream.header_bytes() + b"".join(owv_stream.chunk(*c) for c in chunks if c is not None)
+
+
+def test_forged_handle_streams_are_refused(bending, encoder, monkeypatch):
+    from addon.core import model_layers
+
+    data = encoder.encode(bending, 1e-3).data
+    assert sc.decode_sequence(_rebuilt(data, lambda kind, body: (kind, body))).frames.shape == bending.shape
+    with pytest.raises(OwvError, match="no HNDL chunk"):
+        sc.decode_sequence(_rebuilt(data, lambda kind, body: None if kind == "HNDL" else (kind, body)))
+    outside = model_layers.pack_indices([0, 5, len(bending[0])])
+    with pytest.raises(OwvError, match="out of range"):
+        sc.decode_sequence(_rebuilt(data, lambda kind, body: (kind, outside if kind == "HNDL" else body)))
+
+    def fine_inter_layer(kind, body):
+        if kind == "FRAM" and body[:4] == (1).to_bytes(4, "little"):
+            return kind, body[:4] + bytes([body[4] | 8]) + body[5:]
+        return kind, body
+    with pytest.raises(OwvError, match="flags"):
+        sc.decode_sequence(_rebuilt(data, fine_inter_layer))
+    monkeypatch.setattr(model_layers, "MAX_MODEL_WORK", 1)
+    monkeypatch.setattr(sc._HandlePredictor, "predict", lambda *args: pytest.fail("a solve ran"))
+    with pytest.raises(OwvError, match="vertex solves"):
+        sc.decode_sequence(data)
+    assert not any(layer.handle_predicted for layer in encoder.encode(bending, 1e-3).layers)
