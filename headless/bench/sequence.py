@@ -56,11 +56,12 @@ def psnr_for_kg(frames, kg):
     return float(20 * np.log10(bbox_diagonal(frames[0]) / np.sqrt(mse)))
 
 
-def ours_at(encoder, frames, psnr, mode="inter"):
-    encoded, report = compress_sequence(encoder, frames, psnr=psnr, mode=mode)
+def ours_at(encoder, frames, psnr, mode="inter", **options):
+    encoded, report = compress_sequence(encoder, frames, psnr=psnr, mode=mode, **options)
     return {"peer": f"OctaWave {mode}", "psnr_target": psnr, "bytes": report["bytes"], "bpvf": report["bpvf"],
             "bpvf_without_mesh": report["bpvf_without_mesh"], "psnr": report["psnr"], "kg_error": report["kg_error"],
-            "image_layers": sum(layer["image_layer"] for layer in report["layers"])}
+            "image_layers": sum(layer["image_layer"] for layer in report["layers"]),
+            "handle_layers": sum(layer["handle_predicted"] for layer in report["layers"])}
 
 
 def plot(curves, path):
@@ -105,7 +106,7 @@ def speed_rows(args):
 
 
 def run(args):
-    tables, curves, summary = [], {}, []
+    tables, curves, summary, handles = [], {}, [], []
     for name in SEQUENCES:
         frames, F = sequence_frames(os.path.join(args.data, "sequences", name))
         if args.quick:
@@ -131,6 +132,10 @@ def run(args):
             mine = ours_at(encoder, frames, peer["psnr"])
             summary.append([name, peer["peer"], peer["psnr"], peer["bpvf"], mine["bpvf"], mine["bpvf"] / peer["bpvf"],
                             f"≤ {share:g}", "yes" if mine["bpvf"] <= share * peer["bpvf"] else "no"])
+            if bits == 8:
+                linear = ours_at(encoder, frames, peer["psnr"], handle_fraction=0.0)
+                handles += [[name, label, p["bpvf"], p["bpvf_without_mesh"], p["psnr"], p["handle_layers"]]
+                            for label, p in (("on (1 % handles)", mine), ("off", linear))]
         for peer in pca:
             if peer["components"] == 12:
                 mine = ours_at(encoder, frames, psnr_for_kg(frames, peer["kg_error"]))
@@ -144,6 +149,9 @@ def run(args):
     tables.append({"title": "Targets: our bpvf at the peer's psnr (rate control on psnr)",
                    "columns": ["sequence", "peer", "psnr (dB)", "peer bpvf", "our bpvf", "ratio", "goal", "met"],
                    "rows": summary})
+    tables.append({"title": "Handle prediction on and off, rate control at Draco 8-bit's psnr",
+                   "columns": ["sequence", "handle prediction", "bpvf", "bpvf w/o mesh chunk", "psnr (dB)",
+                               "handle-predicted layers"], "rows": handles})
     path = plot(curves, os.path.join(args.plots, "sequence_rd.png"))
     if path:
         print(f"plot: {path}")

@@ -25,6 +25,9 @@ def add_parser(sub):
     target.add_argument("--psnr", type=float, help="quality to reach, pooled over every layer (default 60 dB)")
     target.add_argument("--bpvf", type=float, help="rate to stay within, bits per vertex per frame")
     parser.add_argument("--key-interval", type=int, default=0, help="inter mode: an intra layer every K layers (0: first only)")
+    parser.add_argument("--handles", type=float, default=1.0, metavar="PERCENT",
+                        help="inter mode: share of vertices sent as handles for layers that bend or turn, predicted "
+                             "by Laplacian editing (default 1; 0: never)")
     parser.add_argument("--animation", action="store_true", help=".blend source: sample the animation, not shape keys")
     parser.add_argument("--frames", metavar="FIRST:LAST", help="frame range for --animation (default: the scene's)")
     parser.add_argument("--blend", metavar="OUT.blend", help="also save the scene with the keyed OW Frame shape keys")
@@ -86,6 +89,8 @@ def run(args):
         raise Refused(f"--bpvf must be positive, not {args.bpvf}")
     if args.key_interval < 0:
         raise Refused(f"--key-interval must be 0 or more, not {args.key_interval}")
+    if not 0 <= args.handles <= 25:
+        raise Refused(f"--handles must be between 0 and 25 %, not {args.handles}")
     first = last = -1
     if args.frames:
         try:
@@ -108,7 +113,7 @@ def run(args):
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     scene.run_operator("compress_sequence", filepath=os.path.abspath(args.out),
                        source="ANIMATION" if args.animation else "SHAPE_KEYS", frame_first=first, frame_last=last,
-                       mode=args.mode, key_interval=args.key_interval,
+                       mode=args.mode, key_interval=args.key_interval, handle_percent=args.handles,
                        target="BPVF" if args.bpvf else "PSNR", target_psnr=args.psnr or 60.0,
                        target_bpvf=args.bpvf or 4.0, close_holes=args.close_holes)
     report = stored_report(obj, "sequence")

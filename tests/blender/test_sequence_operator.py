@@ -169,3 +169,26 @@ def test_rewriting_frame_keys_keeps_the_artists_key_animation(cow):
     paths = [f.data_path for f in _fcurves(cow.data.shape_keys.animation_data.action)]
     assert paths.count('key_blocks["Frame 1"].value') == 1
     assert sorted(p for p in paths if "OW Frame" in p) == sorted(f'key_blocks["OW Frame {k}"].value' for k in range(LAYERS))
+
+
+def test_cactus_poses_are_handle_predicted_unless_turned_off(scene, data, tmp_path):
+    """The cactus poses bend and turn (a variational edit of pose 0): handle prediction makes
+    the stream smaller, and a handle share of 0 % turns it off."""
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for k in (0, 4, 8, 12):
+        shutil.copy(data("sequences", "cactus", f"cactus{k}.ply"), folder / f"cactus{k}.ply")
+    obj, _ = load_folder(str(folder))
+    assert bpy.ops.octawave.parameterize(add_shape_key=False) == {"FINISHED"}
+    sizes = {}
+    for percent in (1.0, 0.0):
+        path = str(tmp_path / f"cactus-{percent:g}.owv")
+        assert bpy.ops.octawave.compress_sequence(filepath=path, target_psnr=55.0, handle_percent=percent) == {"FINISHED"}
+        report = stored_report(obj, "sequence")
+        assert report["psnr"] >= 55.0
+        sizes[percent] = report["bytes"] - report["mesh_bytes"]
+        predicted = [layer["handle_predicted"] for layer in report["layers"]]
+        assert any(predicted) == (percent > 0) and (report["handle_bytes"] > 0) == (percent > 0)
+        with open(path, "rb") as handle:
+            assert decode_sequence(handle.read()).frames.shape == (4, len(obj.data.vertices), 3)
+    assert sizes[1.0] < 0.8 * sizes[0.0]

@@ -106,6 +106,9 @@ def test_export_blend_and_bad_requests(cow_stream, tmp_path):
     assert refused.returncode == 2 and "a sequence needs at least 2" in refused.stderr
     refused = harness("sequence", str(cow_stream[3] / "frames"), "-o", str(tmp_path / "x.owv"), "--psnr", "95")
     assert refused.returncode == 2 and "--psnr must be between 20 and 80" in refused.stderr
+    refused = harness("sequence", str(cow_stream[3] / "frames"), "-o", str(tmp_path / "x.owv"), "--handles", "30")
+    assert refused.returncode == 2 and "--handles must be between 0 and 25 %" in refused.stderr
+    assert not (tmp_path / "x.owv").exists()
 
 
 def test_frames_with_different_connectivity_are_refused(tmp_path, data):
