@@ -5,21 +5,33 @@ may come back in another order and rotated, with their orientation kept. The cod
 vertices along a traversal that keeps neighbours close (reverse Cuthill–McKee) when that is
 cheaper than the input order, sends the traversal as index differences, rotates every face
 to start at its smallest index, sorts the faces, and sends the first corners' differences
-and the other corners' offsets from the first. Positions go as 12-bit ``(u, v)`` differences
-along the same traversal. Each part is zigzag varints packed with raw LZMA2.
+and the other corners' offsets from the first. Positions are 12-bit ``(u, v)``, sent either as
+differences along the same traversal or, usually cheaper (cactus 13.5 → 9.2 KB), as residuals
+of a prediction across breadth-first levels of the mesh: a vertex of level ``L ≥ 2`` is
+predicted by ``2·p₁ − p₂``, with ``p₁`` the rounded mean of its level ``L − 1`` neighbours and
+``p₂`` the rounded mean of their ``p₁`` (one edge of linear extrapolation), in integers so every
+decoder gets the same values. Each part is zigzag varints packed with raw LZMA2.
 """
 
+import math
 import struct
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import reverse_cuthill_mckee
+from scipy.sparse.csgraph import reverse_cuthill_mckee, shortest_path
 
 from . import varint
 from .owv_stream import OwvError, Reader
 
 UV_BITS = 12
-_IDENTITY, _TRAVERSAL = 0, 1
+_IDENTITY, _TRAVERSAL = 0, 1  # vertex order kinds
+_STEPS, _LEVELS = 0, 1  # position kinds
+
+
+def max_levels(n):
+    """Breadth-first levels a decoder walks one by one at most (a long strip would be a loop
+    over vertices): thin shapes past it send their positions as traversal steps instead."""
+    return 1000 + 8 * math.isqrt(n)
 
 
 def _pack(values):
@@ -47,14 +59,76 @@ def canonical_faces(F):
     return rotated[np.lexsort((rotated[:, 2], rotated[:, 1], rotated[:, 0]))]
 
 
+class _LevelPredictor:
+    """Breadth-first levels from the traversal's first vertex, and each vertex's links to its
+    neighbours one level down, grouped by vertex in level order; unreachable vertices are
+    level 0 (predicted by 0, as the first vertex is)."""
+
+    def __init__(self, n, F, root):
+        E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+        graph = sp.csr_matrix((np.ones(2 * len(E)), (np.r_[E[:, 0], E[:, 1]], np.r_[E[:, 1], E[:, 0]])), shape=(n, n))
+        distance = shortest_path(graph, unweighted=True, indices=root) if n else np.zeros(0)
+        self.level = np.where(np.isfinite(distance), distance, 0).astype(np.int64)
+        self.by_level = np.argsort(self.level, kind="stable")
+        self.level_ends = np.searchsorted(self.level[self.by_level], np.arange(self.level.max(initial=0) + 1), "right")
+        i, j = np.repeat(np.arange(n), np.diff(graph.indptr)), graph.indices  # each edge once per direction
+        down = self.level[j] == self.level[i] - 1
+        rank = np.empty(n, dtype=np.int64)
+        rank[self.by_level] = np.arange(n)
+        grouped = np.argsort(rank[i[down]], kind="stable")
+        self.below = j[down][grouped]  # the links, vertex by vertex in level order
+        self.count = np.bincount(i[down], minlength=n)
+        self.link_ptr = np.concatenate([[0], np.cumsum(self.count[self.by_level])])  # per level-order position
+
+    @staticmethod
+    def _mean(total, count):
+        """Rounded integer means (k, 2) of sums ``total`` over ``count`` (k,) ≥ 1 values."""
+        c = count[:, None]
+        return (2 * total + c) // (2 * c)
+
+    def _predict(self, start, end, q, p1):
+        """Predictions (k, 2) of the level-order positions ``start:end`` (one level ≥ 1, or all
+        vertices of levels ≥ 1) from ``q`` one level down; fills their ``p1``."""
+        rows = self.by_level[start:end]
+        first, last = self.link_ptr[start], self.link_ptr[end]
+        offsets = self.link_ptr[start:end] - first
+        links = self.below[first:last]
+        count = self.count[rows]
+        p1[rows] = self._mean(np.add.reduceat(q[links], offsets, axis=0), count)
+        p2 = self._mean(np.add.reduceat(p1[links], offsets, axis=0), count)
+        return np.where((self.level[rows] >= 2)[:, None], 2 * p1[rows] - p2, p1[rows])
+
+    def residuals(self, q):
+        """``q`` (n, 2) minus its prediction, every vertex at once (the encoder knows them all)."""
+        residuals, start = q.copy(), self.level_ends[0]  # level 0 is predicted by 0
+        if start < len(q):  # one call: it fills every p₁ before any p₂ reads them
+            residuals[self.by_level[start:]] -= self._predict(start, len(q), q, np.zeros_like(q))
+        return residuals
+
+    def positions(self, residuals):
+        """Inverse of :meth:`residuals`, level by level (each needs the one below decoded)."""
+        q, p1 = residuals.copy(), np.zeros_like(residuals)
+        for start, end in zip(self.level_ends[:-1], self.level_ends[1:]):
+            rows = self.by_level[start:end]
+            q[rows] += self._predict(start, end, q, p1)
+        return q
+
+
 def _body(order, F, q):
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))
     faces = canonical_faces(rank[F])
     first = np.diff(faces[:, 0], prepend=0)
+    body = _pack(first) + _pack(faces[:, 1] - faces[:, 0]) + _pack(faces[:, 2] - faces[:, 0])
     steps = np.diff(q[order], axis=0, prepend=np.zeros((1, 2), dtype=np.int64))
-    return (_pack(first) + _pack(faces[:, 1] - faces[:, 0]) + _pack(faces[:, 2] - faces[:, 0])
-            + _pack(steps[:, 0]) + _pack(steps[:, 1]))
+    positions = struct.pack("<B", _STEPS) + _pack(steps[:, 0]) + _pack(steps[:, 1])
+    if len(order):
+        predictor = _LevelPredictor(len(order), F, order[0])
+        if predictor.level.max() <= max_levels(len(order)):
+            residuals = predictor.residuals(q)[order]
+            positions = min(positions, struct.pack("<B", _LEVELS) + _pack(residuals[:, 0]) + _pack(residuals[:, 1]),
+                            key=len)
+    return body + positions
 
 
 def encode_mesh(F, UV):
@@ -95,10 +169,24 @@ def decode_mesh(payload, vertices):
         raise OwvError("mesh chunk has face indices out of range")
     if m and ((faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 2] == faces[:, 0])).any():
         raise OwvError("mesh chunk has faces that repeat a vertex")
+    F = order[faces]
+    (positions,) = r.unpack("<B")
     q = np.empty((n, 2), dtype=np.int64)
-    q[order] = np.stack([np.cumsum(_unpack(r, n)), np.cumsum(_unpack(r, n))], axis=1)
+    if positions == _STEPS:
+        q[order] = np.stack([np.cumsum(_unpack(r, n)), np.cumsum(_unpack(r, n))], axis=1)
+    elif positions == _LEVELS and n:
+        q[order] = np.stack([_unpack(r, n), _unpack(r, n)], axis=1)
+        if np.abs(q).max() >= 2 ** (bits + 2):  # residuals of in-range positions stay within 2^(bits+2)
+            raise OwvError("mesh chunk has position residuals out of range")
+        predictor = _LevelPredictor(n, F, order[0])
+        if predictor.level.max() > max_levels(n):
+            raise OwvError(f"mesh chunk's positions need {predictor.level.max()} breadth-first levels "
+                           f"(at most {max_levels(n)} for {n} vertices)")
+        q = predictor.positions(q)
+    else:
+        raise OwvError(f"mesh chunk has an unknown position kind {positions}")
     if n and (q.min() < 0 or q.max() >= 2 ** bits):
         raise OwvError("mesh chunk has vertex positions outside the square")
     if r.offset != len(payload):
         raise OwvError(f"mesh chunk has {len(payload) - r.offset} trailing bytes")
-    return order[faces], q / (2 ** bits - 1) * 2.0 - 1.0
+    return F, q / (2 ** bits - 1) * 2.0 - 1.0

@@ -52,3 +52,40 @@ def test_hostile_payloads_raise_owv_errors():
         except OwvError:
             continue
         assert F_out.min() >= 0 and F_out.max() < len(UV) and np.abs(UV_out).max() <= 1.0
+
+
+def strip(count):
+    """A closed thin band of ``count`` vertex pairs: about ``count / 2`` breadth-first levels."""
+    k = np.arange(count)
+    F = np.concatenate([np.stack([2 * k, 2 * k + 1, (2 * k + 2) % (2 * count)], axis=1),
+                        np.stack([2 * k + 1, (2 * k + 3) % (2 * count), (2 * k + 2) % (2 * count)], axis=1)])
+    angle = np.repeat(2 * np.pi * k / count, 2)
+    UV = 0.9 * np.column_stack([np.cos(angle), np.sin(angle)]) * np.tile([1.0, 0.95], count)[:, None]
+    return F, UV
+
+
+def test_positions_predicted_across_levels_cost_less_than_steps(monkeypatch):
+    F, UV = mesh(False)
+    levels = encode_mesh(F, UV)
+    with monkeypatch.context() as patch:
+        patch.setattr(mesh_chunk, "max_levels", lambda n: -1)  # forces traversal steps
+        steps = encode_mesh(F, UV)
+    assert len(levels) < 0.9 * len(steps)
+    for payload in (levels, steps):
+        F_out, UV_out = decode_mesh(payload, len(UV))
+        np.testing.assert_array_equal(canonical_faces(F_out), canonical_faces(F))
+        assert np.abs(UV_out - UV).max() <= 1.0 / (2 ** mesh_chunk.UV_BITS - 1) + 1e-12
+
+
+def test_a_long_band_is_sent_as_steps_and_a_forged_level_walk_is_refused(monkeypatch):
+    F, UV = strip(3500)
+    n = len(UV)
+    assert mesh_chunk._LevelPredictor(n, F, 0).level.max() > mesh_chunk.max_levels(n)
+    F_out, UV_out = decode_mesh(encode_mesh(F, UV), n)  # within the bound: steps
+    np.testing.assert_array_equal(canonical_faces(F_out), canonical_faces(F))
+    bound = mesh_chunk.max_levels
+    monkeypatch.setattr(mesh_chunk, "max_levels", lambda n: 10 ** 9)
+    forged = encode_mesh(F, UV)
+    monkeypatch.setattr(mesh_chunk, "max_levels", bound)
+    with pytest.raises(OwvError, match="breadth-first levels"):
+        decode_mesh(forged, n)
