@@ -323,7 +323,7 @@ class SequenceEncoder:
                                                                  image_ratios, fine=intra and mode == "inter")
                 cost = 0 if intra else handle_work(n, 1, group not in edited)
                 if (predictor is not None and not intra and group not in uneditable and cost <= solves_left
-                        and np.sqrt(np.mean((target - prediction) ** 2)) > step):
+                        and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step):
                     try:
                         trial = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
                                                         target, step, image_ratios)

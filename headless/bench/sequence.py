@@ -93,15 +93,19 @@ def speed_rows(args):
     frames = np.stack(frames)
     encoder = sequence_encoder(V, F, S, len(V), size=257)
     step = sequence_codec.step_for_psnr(d, 60.0)
-    encode = decode = 0.0
-    for _ in range(3):  # best of 3: the machine is shared
-        started = time.perf_counter()
-        encoded = encoder.encode(frames, step)
-        encode = max(encode, len(frames) / (time.perf_counter() - started))
-        started = time.perf_counter()
-        sequence_codec.decode_sequence(encoded.data)
-        decode = max(decode, len(frames) / (time.perf_counter() - started))
-    rows = [["257²", len(V), encode, "≥ 20", decode, "≥ 100", "yes" if encode >= 20 and decode >= 100 else "no"]]
+    rows = []
+    for label, fraction in (("on (default)", sequence_codec.HANDLE_FRACTION), ("off", 0.0)):
+        encode = decode = 0.0
+        for _ in range(3):  # best of 3: the machine is shared
+            started = time.perf_counter()
+            encoded = encoder.encode(frames, step, handle_fraction=fraction)
+            encode = max(encode, len(frames) / (time.perf_counter() - started))
+            started = time.perf_counter()
+            sequence_codec.decode_sequence(encoded.data)
+            decode = max(decode, len(frames) / (time.perf_counter() - started))
+        handle_layers = sum(layer.handle_predicted for layer in encoded.layers)
+        rows.append(["257²", len(V), label, handle_layers, len(encoded.data), encode, "≥ 20", decode, "≥ 100",
+                     "yes" if encode >= 20 and decode >= 100 else "no"])
     return rows
 
 
@@ -156,6 +160,7 @@ def run(args):
     if path:
         print(f"plot: {path}")
     tables.append({"title": "Speed after the one-time parameterization (armadillo, 14,587 vertices, bent over 20 layers, 60 dB step, best of 3)",
-                   "columns": ["image", "vertices", "encode layers/s", "goal", "decode layers/s", "goal", "met"],
+                   "columns": ["image", "vertices", "handle prediction", "handle-predicted layers", "bytes",
+                               "encode layers/s", "goal", "decode layers/s", "goal", "met"],
                    "rows": speed_rows(args)})
     return tables
