@@ -44,22 +44,55 @@ def cotangent_laplacian(V, F):
     return L.tocsr(), np.maximum(M, 1e-300)
 
 
+def _cofactor(X):
+    """Cofactor matrices (k, 3, 3) and determinants (k,): ``X⁻ᵀ = cofactor / det``."""
+    c0, c1, c2 = X[:, :, 0], X[:, :, 1], X[:, :, 2]
+    C = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=2)
+    return C, np.einsum("ij,ij->i", c0, C[:, :, 0])
+
+
+def closest_rotations(A, iterations=20):
+    """The rotations (k, 3, 3) nearest to each ``A`` (k, 3, 3) in the Frobenius norm.
+
+    Determinant-scaled Newton iteration on the polar factor, ``X ← (γX + (γX)⁻ᵀ) / 2`` with
+    ``γ = |det X|^(-1/3)`` (3×3 cofactors, so it runs on all matrices at once — about 10× faster
+    than a batched SVD). Matrices that are nearly singular or turn orientation (det ≤ 0) have
+    no nearby positive polar factor; they take an SVD with the smallest axis flipped instead.
+    """
+    A = np.asarray(A, dtype=np.float64)
+    X = A.copy()
+    scale = np.maximum(np.linalg.norm(A, axis=(1, 2)), 1e-300)
+    _, det = _cofactor(A)
+    newton = det > 1e-6 * scale ** 3
+    Y = X[newton] / scale[newton, None, None]
+    for _ in range(iterations):  # quadratic convergence: usually 5-7 steps to rounding level
+        C, d = _cofactor(Y)
+        gamma = np.abs(d) ** (-1.0 / 3.0)
+        step = 0.5 * (gamma[:, None, None] * Y + C / (gamma * d)[:, None, None])
+        change = np.abs(step - Y).max(initial=0.0)
+        Y = step
+        if change < 1e-14:
+            break
+    X[newton] = Y
+    rest = ~newton
+    if rest.any():
+        U, _, Vt = np.linalg.svd(A[rest])
+        flip = np.linalg.det(U @ Vt) < 0
+        U[flip, :, 2] *= -1
+        X[rest] = U @ Vt
+    return X
+
+
 def fit_rotations(V, X, edges, weights, n):
     """Per-vertex rotations (n, 3, 3) best mapping rest one-ring edges of ``V`` onto those of ``X``."""
     i, j = edges[:, 0], edges[:, 1]
     e_rest, e_new = V[i] - V[j], X[i] - X[j]
-    outer = weights[:, None, None] * e_rest[:, :, None] * e_new[:, None, :]  # (edges, 3, 3)
+    outer = weights[:, None, None] * e_new[:, :, None] * e_rest[:, None, :]  # (edges, 3, 3)
     S = np.zeros((n, 3, 3))
     for a in range(3):
         for b in range(3):  # 9 bincounts: each vertex sums its edges (both directions are listed)
             S[:, a, b] = np.bincount(i, weights=outer[:, a, b], minlength=n)
-    U, _, Vt = np.linalg.svd(S)
-    R = np.einsum("nji,nkj->nik", Vt, U)  # R = V Uᵀ
-    flip = np.linalg.det(R) < 0
-    if flip.any():
-        Vt[flip, 2] *= -1
-        R[flip] = np.einsum("nji,nkj->nik", Vt[flip], U[flip])
-    return R
+    return closest_rotations(S)  # argmax over rotations R of Σ w (R e_rest)·e_new
 
 
 class LaplacianEditor:

@@ -141,3 +141,20 @@ def test_morph_onto_a_remesh_of_a_stretched_sphere():
     np.testing.assert_allclose(start, V)
     with pytest.raises(ValueError, match="at least 3 feature pairs"):
         Morpher(V, F, S, RV, RF, S_target, features[:2], partners[:2])
+
+
+def test_closest_rotations_match_the_svd_answer_on_every_kind_of_matrix():
+    from addon.core.laplacian_editing import closest_rotations
+
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(300, 3, 3))  # about half turn orientation (det < 0)
+    A[:50] = A[:50] @ np.diag([1.0, 1e-4, 1e-8])  # nearly singular
+    A[50:100, :, 2] = 0.0  # rank 2: a flat one-ring
+    A[100] = np.diag([2.0, 2.0, 2.0])  # a scaled rotation
+    U, _, Vt = np.linalg.svd(A)
+    U[np.linalg.det(U @ Vt) < 0, :, 2] *= -1
+    R = closest_rotations(A)
+    np.testing.assert_allclose(R, U @ Vt, atol=1e-9)
+    np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-12)
+    assert np.linalg.det(R).min() > 0.999999
+    np.testing.assert_allclose(R[100], np.eye(3), atol=1e-15)
