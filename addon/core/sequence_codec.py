@@ -18,7 +18,9 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    ``R``. The encoder tries each ratio (and no image layer) and keeps the cheapest.
 3. **Per-vertex residual layer.** What the image misses is quantized with ``step`` at every
    vertex (dead zone ``DEAD_ZONE · step``, so no coordinate is off by more than that), so the
-   stream reaches any quality the quantizer allows despite the image's resampling floor.
+   stream reaches any quality the quantizer allows despite the image's resampling floor. An
+   inter stream's intra layers use a quarter step: every layer predicted from them inherits
+   their error (cactus at 55 dB: 5.68 → 4.30 bpvf with handle prediction).
 
 The decoder needs only the stream: its ``MESH`` chunk carries connectivity and each vertex's
 unfolded position, from which ``R`` is rebuilt. The encoder builds ``R`` from the same
@@ -265,7 +267,7 @@ class SequenceEncoder:
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.
 
         ``handle_fraction``: handles per vertex offered to inter layers that a linear prediction
-        misses by more than a step (0: never); a layer uses them only when that is cheaper.
+        misses by more than a quarter step (0: never); a layer uses them only when that is cheaper.
 
         ``models``: {layer: model_layers.DeformModel} for layers stored as the handle edit that
         made them (their rows of ``frames`` are only used to measure them). ``progress(fraction,
