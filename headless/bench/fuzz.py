@@ -9,6 +9,7 @@ import numpy as np
 
 from addon.core import compress, owv_stream
 from addon.core.geometry_image import bake_geometry_image
+from addon.core.laplacian_editing import LaplacianEditor
 from addon.core.model_layers import DeformModel
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError
@@ -45,6 +46,34 @@ def sequence_stream():
     handles = np.array([0, 3, 5])
     models = {k: DeformModel(0, k / 2, handles, V[handles] + [0.1, 0.0, 0.0], None, 1.0, 0, 2) for k in (1, 2)}
     return sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-3, key_interval=3, models=models).data
+
+
+def _subdivided(V, F):
+    """Each triangle split in four at its edge midpoints, pushed back onto the unit sphere."""
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    edges, midpoint = np.unique(E, axis=0, return_inverse=True)
+    mid = len(V) + midpoint.reshape(3, -1).T  # (m, 3): midpoints of edges 01, 12, 20
+    V = np.concatenate([V, 0.5 * (V[edges[:, 0]] + V[edges[:, 1]])])
+    a, b, c = F.T
+    ab, bc, ca = mid.T
+    F = np.concatenate([np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+    return V / np.linalg.norm(V, axis=1, keepdims=True), F
+
+
+def bending_stream():
+    """Five layers of a 642-vertex sphere whose top cap turns back and forth (a variational
+    edit): its inter layers are handle-predicted (the stream has an ``HNDL`` chunk)."""
+    _, F, S = _ellipsoid()
+    for _ in range(3):
+        S, F = _subdivided(S, F)
+    top, bottom = np.argsort(S[:, 2])[-20:], np.argsort(S[:, 2])[:20]
+    editor = LaplacianEditor(S, F, np.concatenate([top, bottom]))
+    frames = [S]
+    for angle in (0.8, -0.5, 1.1, -0.9):
+        c, s = np.cos(angle), np.sin(angle)
+        turned = (S[top] - [0, 0, 0.5]) @ np.array([[1, 0, 0], [0, c, -s], [0, s, c]]).T + [0, 0, 0.5]
+        frames.append(editor.solve(np.concatenate([turned, S[bottom]]), iterations=5))
+    return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 1e-3).data
 
 
 def reseal(blob):
@@ -96,12 +125,14 @@ def _finite(decoded):
 def run(args):
     total = 1000 if args.quick else 10_000
     tables = []
-    for name, data, decode, header in (("mesh", ellipsoid_stream(), compress.decode, "HEAD"),
-                                       ("sequence", sequence_stream(), decode_sequence, "SEQH")):
+    seeds = (("mesh", ellipsoid_stream(), compress.decode, "HEAD", total),
+             ("sequence", sequence_stream(), decode_sequence, "SEQH", total),
+             ("handle-predicted sequence", bending_stream(), decode_sequence, "SEQH", total // 5))  # Laplacian solves
+    for name, data, decode, header, count in seeds:
         rng = np.random.default_rng(12_345)
         stats = {}
         tracemalloc.start()
-        for kind, blob in mutations(data, rng, total, header):
+        for kind, blob in mutations(data, rng, count, header):
             row = stats.setdefault(kind, {"cases": 0, "decoded": 0, "refused": 0, "crashes": 0, "slowest": 0.0})
             row["cases"] += 1
             started = time.perf_counter()
@@ -120,7 +151,7 @@ def run(args):
         tracemalloc.stop()
         rows = [[kind, r["cases"], r["decoded"], r["refused"], r["crashes"], r["slowest"]]
                 for kind, r in sorted(stats.items())]
-        tables.append({"title": f"{total} mutated {name} streams of {len(data)} bytes (peak traced memory "
+        tables.append({"title": f"{count} mutated {name} streams of {len(data)} bytes (peak traced memory "
                                 f"{peak / 2 ** 20:.1f} MiB; goal: 0 crashes — errors other than a refusal, or "
                                 "non-finite decoded positions — no decode over 2 s, under 1 GiB)",
                        "columns": ["mutation", "cases", "decoded", "refused", "crashes", "slowest decode (s)"],

@@ -15,7 +15,8 @@ from headless.bench import fuzz
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
-STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH")}
+STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH"),
+           "handles": (fuzz.bending_stream, "SEQH")}
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -67,9 +68,7 @@ def test_mesh_decoder_refuses_or_decodes(candidate):
     assert all(p.shape == (size * size, 3) and np.isfinite(p).all() for p in decoded.layer_positions)
 
 
-@FUZZ
-@given(mutated("sequence"))
-def test_sequence_decoder_refuses_or_decodes(candidate):
+def _check_sequence(candidate):
     try:
         decoded = decode_sequence(candidate)
     except OwvError:
@@ -78,6 +77,19 @@ def test_sequence_decoder_refuses_or_decodes(candidate):
     assert decoded.faces.min() >= 0 and decoded.faces.max() < decoded.header.vertices
 
 
+@FUZZ
+@given(mutated("sequence"))
+def test_sequence_decoder_refuses_or_decodes(candidate):
+    _check_sequence(candidate)
+
+
+@settings(FUZZ, max_examples=100)  # each decode runs Laplacian solves: fewer cases
+@given(mutated("handles"))
+def test_handle_predicted_sequences_are_refused_or_decoded(candidate):
+    _check_sequence(candidate)
+
+
 def test_the_unmutated_streams_decode():
     assert compress.decode(stream("mesh")).header.size == 65
     assert len(decode_sequence(stream("sequence")).frames) == 6
+    assert [kind for kind, _, _ in owv_stream.read_chunks(stream("handles"))][:3] == ["SEQH", "MESH", "HNDL"]
