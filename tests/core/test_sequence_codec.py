@@ -219,14 +219,21 @@ def model_coded(sphere, encoder):
     return frames, models, encoder.encode(frames, 1e-4, models=models).data
 
 
-def _with_model_chunk(data, k, model):
-    """``data`` with layer ``k``'s MODL chunk replaced by ``model``'s (its CRC made right)."""
-    from addon.core import model_layers, owv_stream
+def _rebuilt(data, change):
+    """``data`` with its chunks passed through ``change(kind, body) → (kind, body) or None``
+    (CRCs made right)."""
+    from addon.core import owv_stream
 
-    chunks = owv_stream.read_chunks(data)
-    return owv_stream.header_bytes() + b"".join(
-        owv_stream.chunk(kind, model_layers.payload(k, model) if i == k + 2 else body)
-        for i, (kind, body, _) in enumerate(chunks))
+    chunks = [change(kind, body) for kind, body, _ in owv_stream.read_chunks(data)]
+    return owv_stream.header_bytes() + b"".join(owv_stream.chunk(*c) for c in chunks if c is not None)
+
+
+def _with_model_chunk(data, k, model):
+    """``data`` with layer ``k``'s MODL chunk replaced by ``model``'s."""
+    from addon.core import model_layers
+
+    return _rebuilt(data, lambda kind, body: (kind, model_layers.payload(k, model) if kind == "MODL"
+                                              and body[:4] == k.to_bytes(4, "little") else body))
 
 
 def test_a_model_layer_beyond_the_operators_limits_is_refused(model_coded):
@@ -299,14 +306,6 @@ def test_bending_poses_are_predicted_from_handles(bending, encoder):
     assert np.abs(decoded - bending).max() <= sc.DEAD_ZONE * step + 1e-12
     for layer in with_handles.layers:  # every prefix ending at a layer still decodes
         assert len(sc.decode_sequence(with_handles.data[:layer.end]).frames) == layer.index + 1
-
-
-def _rebuilt(data, change):
-    """``data`` with its chunks passed through ``change(kind, body) → (kind, body) or None``."""
-    from addon.core import owv_stream
-
-    chunks = [change(kind, body) for kind, body, _ in owv_stream.read_chunks(data)]
-    return owv_stream.header_bytes() + b"".join(owv_stream.chunk(*c) for c in chunks if c is not None)
 
 
 def test_forged_handle_streams_are_refused(bending, encoder, monkeypatch):
