@@ -4,8 +4,10 @@ Vertex indices keep the input's order (decoders must give vertices back as they 
 may come back in another order and rotated, with their orientation kept. The coder renumbers
 vertices along a traversal that keeps neighbours close (reverse Cuthill–McKee) when that is
 cheaper than the input order, sends the traversal as index differences, rotates every face
-to start at its smallest index, sorts the faces, and sends the first corners' differences
-and the other corners' offsets from the first. Positions are 12-bit ``(u, v)``, sent either as
+to start at its smallest index, sorts the faces and then walks the faces sharing a first
+corner along its fan, and sends the first corners' differences and the other corners' offsets
+from the first, with a second-corner offset of 0 meaning "the previous face's third corner"
+(half the faces; cactus 14.0 → 12.5 KB). Positions are 12-bit ``(u, v)``, sent either as
 differences along the same traversal or, usually cheaper (cactus 13.5 → 9.2 KB), as residuals
 of a prediction across breadth-first levels of the mesh: a vertex of level ``L ≥ 2`` is
 predicted by ``2·p₁ − p₂``, with ``p₁`` the rounded mean of its level ``L − 1`` neighbours and
@@ -114,12 +116,49 @@ class _LevelPredictor:
         return q
 
 
-def _body(order, F, q):
+def fan_chains(faces, n):
+    """``faces`` (m, 3) from :func:`canonical_faces` reordered so that faces around a shared
+    first corner follow each other along its fan, and a mask (m,) of the faces whose second
+    corner is the previous face's third. Faces whose ``(a, b)`` or ``(a, c)`` repeat (never on
+    an oriented manifold) come back in sorted order with no face continuing another."""
+    m = len(faces)
+    a, b, c = faces.T
+    key_b, key_c = a * n + b, a * n + c  # sorted and, when unique, strictly increasing
+    if m == 0 or (np.diff(key_b) <= 0).any() or len(np.unique(key_c)) < m:
+        return faces, np.zeros(m, dtype=bool)
+    at = np.minimum(np.searchsorted(key_b, key_c), m - 1)
+    successor = np.where(key_b[at] == key_c, at, -1)
+    predecessor = np.full(m, -1)
+    linked = successor >= 0
+    predecessor[successor[linked]] = np.flatnonzero(linked)
+    # a corner whose every face follows another (its fan closes): cut the loop at its first face
+    opens = np.bincount(a[predecessor < 0], minlength=n)
+    first = np.r_[True, a[1:] != a[:-1]]
+    predecessor[first & (opens[a] == 0)] = -1
+    head = np.where(predecessor < 0, np.arange(m), predecessor)
+    depth = (predecessor >= 0).astype(np.int64)
+    for _ in range(m.bit_length()):  # pointer jumping: log2(longest fan) rounds
+        if (head == head[head]).all():
+            break
+        depth += depth[head]
+        head = head[head]
+    if (predecessor[head] >= 0).any():  # a loop left over: a corner with two fans
+        return faces, np.zeros(m, dtype=bool)
+    order = np.lexsort((depth, head))
+    return faces[order], depth[order] > 0
+
+
+def _connectivity(kind, order, F):
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))
-    faces = canonical_faces(rank[F])
+    faces, follows = fan_chains(canonical_faces(rank[F]), len(order))
     first = np.diff(faces[:, 0], prepend=0)
-    body = _pack(first) + _pack(faces[:, 1] - faces[:, 0]) + _pack(faces[:, 2] - faces[:, 0])
+    second = np.where(follows, 0, faces[:, 1] - faces[:, 0])  # 0: the previous face's third corner
+    walk = _pack(np.diff(order, prepend=0)) if kind == _TRAVERSAL else b""
+    return struct.pack("<B", kind) + walk + _pack(first) + _pack(second) + _pack(faces[:, 2] - faces[:, 0])
+
+
+def _positions(order, F, q):
     steps = np.diff(q[order], axis=0, prepend=np.zeros((1, 2), dtype=np.int64))
     positions = struct.pack("<B", _STEPS) + _pack(steps[:, 0]) + _pack(steps[:, 1])
     if len(order):
@@ -128,23 +167,25 @@ def _body(order, F, q):
             residuals = predictor.residuals(q)[order]
             positions = min(positions, struct.pack("<B", _LEVELS) + _pack(residuals[:, 0]) + _pack(residuals[:, 1]),
                             key=len)
-    return body + positions
+    return positions
 
 
 def encode_mesh(F, UV):
-    """Payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2)."""
+    """Payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2).
+    The vertex order is the one whose connectivity costs less; positions follow it."""
     F = np.asarray(F, dtype=np.int64)
     n = len(UV)
     if len(F) > 2 * n:
         raise ValueError(f"{len(F)} faces over {n} vertices: a genus-0 surface has fewer than 2 per vertex")
     q = np.rint((np.clip(UV, -1, 1) + 1) * 0.5 * (2 ** UV_BITS - 1)).astype(np.int64)
-    identity = np.arange(n)
-    best = struct.pack("<B", _IDENTITY) + _body(identity, F, q)
+    order = np.arange(n)
+    connectivity = _connectivity(_IDENTITY, order, F)
     if len(F):
-        order = _traversal(n, F)
-        walked = struct.pack("<B", _TRAVERSAL) + _pack(np.diff(order, prepend=0)) + _body(order, F, q)
-        best = min(best, walked, key=len)
-    return struct.pack("<IIB", n, len(F), UV_BITS) + best
+        traversal = _traversal(n, F)
+        walked = _connectivity(_TRAVERSAL, traversal, F)
+        if len(walked) < len(connectivity):
+            order, connectivity = traversal, walked
+    return struct.pack("<IIB", n, len(F), UV_BITS) + connectivity + _positions(order, F, q)
 
 
 def decode_mesh(payload, vertices):
@@ -164,7 +205,12 @@ def decode_mesh(payload, vertices):
     else:
         raise OwvError(f"mesh chunk has an unknown vertex order kind {kind}")
     first = np.cumsum(_unpack(r, m))
-    faces = np.stack([first, first + _unpack(r, m), first + _unpack(r, m)], axis=1)
+    second, third = _unpack(r, m), first + _unpack(r, m)
+    follows = second == 0
+    if m and (follows[0] or (first[1:][follows[1:]] != first[:-1][follows[1:]]).any()):
+        raise OwvError("mesh chunk has a face continuing a fan it does not share a corner with")
+    second = np.where(follows, np.roll(third, 1), first + second)
+    faces = np.stack([first, second, third], axis=1)
     if m and (faces.min() < 0 or faces.max() >= n):
         raise OwvError("mesh chunk has face indices out of range")
     if m and ((faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 2] == faces[:, 0])).any():

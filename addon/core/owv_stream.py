@@ -9,7 +9,7 @@ import struct
 import zlib
 
 MAGIC = b"OWV\x00"
-VERSION = 3  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL
+VERSION = 4  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans
 MAX_CHUNK = 1 << 30
 
 

@@ -222,6 +222,13 @@ def handle_work(n, layers, groups):
     return n * (layers * (PREDICTION_ITERATIONS + 1) + 2 * groups)
 
 
+def solve_budget_problem(n, models, edited_groups):
+    """Why a decoder would refuse the model-coded layers ``models`` together with handle-predicted
+    layers predicted from ``edited_groups`` (one group per such layer), or None."""
+    work = handle_work(n, len(edited_groups), len(set(edited_groups)))
+    return model_layers.budget_problem(n, models, work)
+
+
 class _HandlePredictor:
     """Laplacian-editing predictions from handle offsets; one factorized editor per group."""
 
@@ -295,8 +302,7 @@ class SequenceEncoder:
             raise ValueError(too_costly)
         handles = choose_handles(frames[0], handle_fraction) if mode == "inter" else None
         predictor = _HandlePredictor(handles, self.faces) if handles is not None else None
-        solves_left = model_layers.MAX_MODEL_WORK - model_layers.work(n, models.values())
-        uneditable, edited = set(), set()  # groups whose rest cannot be edited; groups a layer edited
+        uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
         for k, target in enumerate(frames):
@@ -323,8 +329,8 @@ class SequenceEncoder:
                     coefficients, prediction = _fit_predictor([decoded[j] for j in indices], target)
                 payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
                                                                  image_ratios, fine=intra and mode == "inter")
-                cost = 0 if intra else handle_work(n, 1, group not in edited)
-                if (predictor is not None and not intra and group not in uneditable and cost <= solves_left
+                if (predictor is not None and not intra and group not in uneditable
+                        and solve_budget_problem(n, models.values(), edited + [group]) is None
                         and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step):
                     try:
                         trial = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
@@ -333,8 +339,8 @@ class SequenceEncoder:
                         uneditable.add(group)
                     else:
                         if len(trial[0]) < len(payload):
-                            (payload, decoded[k], ratio), solves_left = trial, solves_left - cost
-                            edited.add(group)
+                            payload, decoded[k], ratio = trial
+                            edited.append(group)
                 data += owv_stream.chunk("FRAM", payload)
                 infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data),
                                        handle_predicted=bool(payload[4] & _HANDLES)))
@@ -517,7 +523,7 @@ def decode_sequence(data, progress=None):
     if not frame_chunks:
         raise OwvError("sequence stream holds no layer")
     model_coded = {}  # every model is read and its cost bounded before any layer is decoded
-    edits = []  # (layer, group) of the handle-predicted layers
+    edited = []  # the group of each handle-predicted layer
     for k, (kind, payload, _) in enumerate(frame_chunks):
         if kind == "MODL":
             model = model_layers.read(payload, k, n, model_coded)
@@ -528,9 +534,8 @@ def decode_sequence(data, progress=None):
             if predictor is None or _is_intra(k, header):
                 raise OwvError(f"layer {k} asks for a handle prediction the stream cannot give "
                                "(an intra layer, or no HNDL chunk)")
-            edits.append((k, _reference_indices(k, header)[0]))
-    edit_solves = handle_work(n, len(edits), len({group for _, group in edits}))
-    too_costly = model_layers.budget_problem(n, model_coded.values(), edit_solves)
+            edited.append(_reference_indices(k, header)[0])
+    too_costly = solve_budget_problem(n, model_coded.values(), edited)
     if too_costly:
         raise OwvError(too_costly)
     R = readback_matrix_uv(uv, header.size)

@@ -7,6 +7,8 @@ from addon.core import mesh_chunk
 from addon.core.mesh_chunk import canonical_faces, decode_mesh, encode_mesh
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError
+from tests.conftest import data_path
+from tests.meshdata import load
 from tests.shapes import icosphere
 
 
@@ -89,3 +91,50 @@ def test_a_long_band_is_sent_as_steps_and_a_forged_level_walk_is_refused(monkeyp
     monkeypatch.setattr(mesh_chunk, "max_levels", bound)
     with pytest.raises(OwvError, match="breadth-first levels"):
         decode_mesh(forged, n)
+
+
+def test_faces_around_a_corner_follow_its_fan():
+    F, UV = mesh(True)
+    faces, follows = mesh_chunk.fan_chains(canonical_faces(F), len(UV))
+    np.testing.assert_array_equal(canonical_faces(faces), canonical_faces(F))
+    assert not follows[0] and follows.mean() > 0.4  # a face per fan starts it, the others follow
+    previous = np.roll(faces, 1, axis=0)[follows]
+    np.testing.assert_array_equal(faces[follows][:, 0], previous[:, 0])
+    np.testing.assert_array_equal(faces[follows][:, 1], previous[:, 2])
+
+
+def test_fans_make_the_connectivity_smaller(monkeypatch):
+    _, F = load(data_path("meshes", "spot_low_resolution.obj"))  # 2,078 → 1,875 bytes
+    order = mesh_chunk._traversal(F.max() + 1, F)
+    with_fans = mesh_chunk._connectivity(1, order, F)
+    monkeypatch.setattr(mesh_chunk, "fan_chains", lambda faces, n: (faces, np.zeros(len(faces), dtype=bool)))
+    assert len(with_fans) < 0.93 * len(mesh_chunk._connectivity(1, order, F))
+
+
+def test_a_corner_with_two_fans_or_a_repeated_edge_keeps_the_sorted_order():
+    two_fans = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 1], [0, 4, 5], [0, 5, 6], [0, 6, 4]])  # a loop each
+    faces, follows = mesh_chunk.fan_chains(canonical_faces(two_fans), 7)
+    np.testing.assert_array_equal(faces, canonical_faces(two_fans))
+    assert not follows.any()
+    repeated = np.array([[0, 1, 2], [0, 1, 3], [0, 2, 4]])
+    faces, follows = mesh_chunk.fan_chains(canonical_faces(repeated), 5)
+    np.testing.assert_array_equal(faces, canonical_faces(repeated))
+    assert not follows.any()
+    UV = np.zeros((7, 2))
+    F_out, _ = decode_mesh(encode_mesh(two_fans, UV), 7)
+    np.testing.assert_array_equal(canonical_faces(F_out), canonical_faces(two_fans))
+
+
+@pytest.mark.parametrize("forged", ["first face", "another corner"])
+def test_a_face_continuing_a_fan_it_does_not_share_is_refused(monkeypatch, forged):
+    F, UV = mesh(True)
+    faces, follows = mesh_chunk.fan_chains(canonical_faces(F), len(UV))
+    follows = follows.copy()
+    if forged == "first face":
+        follows[0] = True
+    else:
+        follows[np.flatnonzero(np.diff(faces[:, 0]))[0] + 1] = True
+    monkeypatch.setattr(mesh_chunk, "fan_chains", lambda *_: (faces, follows))
+    monkeypatch.setattr(mesh_chunk, "_traversal", lambda n, F: np.arange(n))
+    with pytest.raises(OwvError, match="continuing a fan"):
+        decode_mesh(encode_mesh(F, UV), len(UV))

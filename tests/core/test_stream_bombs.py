@@ -21,9 +21,9 @@ def _blob(raw):
     return struct.pack("<I", len(packed)) + packed
 
 
-def _mesh_payload(n, m, first_steps=b""):
+def _mesh_payload(n, m, first_steps=b"", second_corners=b""):
     """A MESH chunk claiming ``n`` vertices and ``m`` faces, every value an LZMA-packed run of zeros."""
-    faces = _blob(first_steps or bytes(m)) + _blob(bytes(m)) + _blob(bytes(m))
+    faces = _blob(first_steps or bytes(m)) + _blob(second_corners or bytes(m)) + _blob(bytes(m))
     return struct.pack("<IIBB", n, m, 12, 0) + faces + _blob(bytes(n)) + _blob(bytes(n))
 
 
@@ -58,11 +58,12 @@ def test_a_zero_filled_mesh_at_the_limits_is_refused_within_bounded_memory():
     data = _mesh_stream(n, 2 * n)
     assert len(data) < 64 * 1024  # LZMA packs the zeros into a few kilobytes
     # the faces alone are 2n × 3 int64 = 192 MiB; the varint decoding adds no per-byte int64 arrays
-    assert _peak_while_refused(compress.decode, data, "repeat a vertex") < 480 * MiB
+    # (zero second corners continue a fan, which the first face cannot)
+    assert _peak_while_refused(compress.decode, data, "continuing a fan") < 480 * MiB
 
 
 def test_faces_that_repeat_a_vertex_are_refused():
-    payload = _mesh_payload(8, 4, first_steps=bytes([0, 2, 2, 2]))
+    payload = _mesh_payload(8, 4, first_steps=bytes([0, 2, 2, 2]), second_corners=bytes([2, 2, 2, 2]))
     with pytest.raises(OwvError, match="repeat a vertex"):
         mesh_chunk.decode_mesh(payload, 8)
 
