@@ -106,9 +106,9 @@ def test_faces_around_a_corner_follow_its_fan():
 def test_fans_make_the_connectivity_smaller(monkeypatch):
     _, F = load(data_path("meshes", "spot_low_resolution.obj"))  # 2,078 → 1,875 bytes
     order = mesh_chunk._traversal(F.max() + 1, F)
-    with_fans = mesh_chunk._connectivity(1, order, F)
+    with_fans = mesh_chunk._connectivity(mesh_chunk._TRAVERSAL, order, F)
     monkeypatch.setattr(mesh_chunk, "fan_chains", lambda faces, n: (faces, np.zeros(len(faces), dtype=bool)))
-    assert len(with_fans) < 0.93 * len(mesh_chunk._connectivity(1, order, F))
+    assert len(with_fans) < 0.93 * len(mesh_chunk._connectivity(mesh_chunk._TRAVERSAL, order, F))
 
 
 def test_a_corner_with_two_fans_or_a_repeated_edge_keeps_the_sorted_order():
