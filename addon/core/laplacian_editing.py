@@ -44,11 +44,18 @@ def cotangent_laplacian(V, F):
     return L.tocsr(), np.maximum(M, 1e-300)
 
 
+def _cross(a, b):
+    """Cross products of the columns of (3, k) arrays."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _cofactor(X):
-    """Cofactor matrices (k, 3, 3) and determinants (k,): ``X⁻ᵀ = cofactor / det``."""
-    c0, c1, c2 = X[:, :, 0], X[:, :, 1], X[:, :, 2]
-    C = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=2)
-    return C, np.einsum("ij,ij->i", c0, C[:, :, 0])
+    """Cofactor matrices (3, 3, k) and determinants (k,) of ``X`` (3, 3, k): ``X⁻ᵀ = cofactor / det``.
+
+    Matrices last, so that every entry is one contiguous (k,) row (3× faster than (k, 3, 3))."""
+    c0, c1, c2 = X[:, 0], X[:, 1], X[:, 2]
+    C = np.stack([_cross(c1, c2), _cross(c2, c0), _cross(c0, c1)], axis=1)
+    return C, (c0 * C[:, 0]).sum(axis=0)
 
 
 def closest_rotations(A, iterations=20):
@@ -62,18 +69,18 @@ def closest_rotations(A, iterations=20):
     A = np.asarray(A, dtype=np.float64)
     X = A.copy()
     scale = np.maximum(np.linalg.norm(A, axis=(1, 2)), 1e-300)
-    _, det = _cofactor(A)
+    _, det = _cofactor(A.transpose(1, 2, 0))
     newton = det > 1e-6 * scale ** 3
-    Y = X[newton] / scale[newton, None, None]
+    Y = np.ascontiguousarray(A[newton].transpose(1, 2, 0)) / scale[newton]
     for _ in range(iterations):  # quadratic convergence: usually 5-7 steps to rounding level
         C, d = _cofactor(Y)
         gamma = np.abs(d) ** (-1.0 / 3.0)
-        step = 0.5 * (gamma[:, None, None] * Y + C / (gamma * d)[:, None, None])
+        step = 0.5 * (gamma * Y + C / (gamma * d))
         change = np.abs(step - Y).max(initial=0.0)
         Y = step
         if change < 1e-14:
             break
-    X[newton] = Y
+    X[newton] = Y.transpose(2, 0, 1)
     rest = ~newton
     if rest.any():
         U, _, Vt = np.linalg.svd(A[rest])
@@ -83,16 +90,26 @@ def closest_rotations(A, iterations=20):
     return X
 
 
-def fit_rotations(V, X, edges, weights, n):
-    """Per-vertex rotations (n, 3, 3) best mapping rest one-ring edges of ``V`` onto those of ``X``."""
-    i, j = edges[:, 0], edges[:, 1]
-    e_rest, e_new = V[i] - V[j], X[i] - X[j]
-    outer = weights[:, None, None] * e_new[:, :, None] * e_rest[:, None, :]  # (edges, 3, 3)
-    S = np.zeros((n, 3, 3))
-    for a in range(3):
-        for b in range(3):  # 9 bincounts: each vertex sums its edges (both directions are listed)
-            S[:, a, b] = np.bincount(i, weights=outer[:, a, b], minlength=n)
-    return closest_rotations(S)  # argmax over rotations R of Σ w (R e_rest)·e_new
+class RotationFit:
+    """Per-vertex rotations best mapping the rest one-ring edges onto a deformed mesh's.
+
+    ``edges`` (e, 2): each undirected edge once; ``weights`` (e,). A vertex's fit sums
+    ``w (x_i − x_j)(v_i − v_j)ᵀ`` over its edges, which is the same matrix from either end, so the
+    (e, 9) outer products are computed once and summed onto both ends by one sparse product.
+    """
+
+    def __init__(self, V, edges, weights):
+        i, j = edges[:, 0], edges[:, 1]
+        self.i, self.j = i, j
+        self.weighted_rest = weights[:, None] * (V[i] - V[j])  # (e, 3)
+        e, n = len(edges), len(V)
+        self.ends = sp.csr_matrix((np.ones(2 * e), (np.concatenate([i, j]), np.tile(np.arange(e), 2))), shape=(n, e))
+
+    def __call__(self, X):
+        """Rotations (n, 3, 3): for each vertex the R maximizing Σ w (R e_rest)·e_new."""
+        e_new = X[self.i] - X[self.j]
+        outer = (e_new[:, :, None] * self.weighted_rest[:, None, :]).reshape(-1, 9)
+        return closest_rotations((self.ends @ outer).reshape(-1, 3, 3))
 
 
 class LaplacianEditor:
@@ -130,13 +147,12 @@ class LaplacianEditor:
         self.K_fc = K[self.free][:, self.constrained]
         self.solve_free = spd_solver(K[self.free][:, self.free]) if len(self.free) else None
         coo = sp.triu(L, k=1).tocoo()
-        pairs = np.stack([coo.row, coo.col], axis=1)
-        self.edges = np.concatenate([pairs, pairs[:, ::-1]])
-        self.edge_weights = np.abs(np.concatenate([coo.data, coo.data]))  # |cot| keeps obtuse pairs from flipping
+        # |cot| keeps obtuse pairs from flipping
+        self.fit_rotations = RotationFit(self.V, np.stack([coo.row, coo.col], axis=1), np.abs(coo.data))
 
     def energy(self, X):
         """``Σ A_i ‖(M⁻¹LX)_i − R_i δ_i‖²`` with each ``R_i`` fitted to ``X``: lower is a better solve."""
-        R = fit_rotations(self.V, X, self.edges, self.edge_weights, len(self.V))
+        R = self.fit_rotations(X)
         residual = (self.L @ X) / self.M[:, None] - np.einsum("nij,nj->ni", R, self.delta)
         return float(np.sum(self.M[:, None] * residual ** 2))
 
@@ -146,7 +162,7 @@ class LaplacianEditor:
         X[self.constrained] = values
         if self.solve_free is not None:
             b = -(self.K_fc @ np.asarray(values, dtype=np.float64))
-            X[self.free] = np.column_stack([self.solve_free(b[:, c]) for c in range(3)])
+            X[self.free] = self.solve_free(b)
         return X
 
     def solve(self, targets, guide=None, iterations=3, pull=None):
@@ -162,7 +178,7 @@ class LaplacianEditor:
         n = len(self.V)
         X = self.V.copy() if guide is None else np.asarray(guide, dtype=np.float64).copy()
         X[self.constrained] = targets
-        R = None if guide is None else fit_rotations(self.V, X, self.edges, self.edge_weights, n)
+        R = None if guide is None else self.fit_rotations(X)
         for iteration in range(iterations + 1):
             delta = self.delta if R is None else np.einsum("nij,nj->ni", R, self.delta)
             rhs = self.L @ delta  # L R δ (the areas cancel: M · M⁻¹)
@@ -170,7 +186,7 @@ class LaplacianEditor:
                 rhs = rhs + self.pull * self.M[:, None] * pull
             if self.solve_free is not None:
                 b = rhs[self.free] - self.K_fc @ targets
-                X[self.free] = np.column_stack([self.solve_free(b[:, c]) for c in range(3)])
+                X[self.free] = self.solve_free(b)
             if iteration < iterations:
-                R = fit_rotations(self.V, X, self.edges, self.edge_weights, n)
+                R = self.fit_rotations(X)
         return X

@@ -17,13 +17,16 @@ from .owv_stream import OwvError, Reader
 # What a decoder runs for models is bounded (a 300-byte stream could otherwise ask for hours of
 # solves): the deform operator's own limits on units and rotation iterations, a few distinct
 # deformations per stream, and MAX_MODEL_WORK vertex solves in all, a deformation with a network
-# costing two layers' worth to set up (its network and identity starts are both solved). At about
-# 13 µs per vertex solve (fandisk, 2-core machine) the limit is about 3½ minutes; the default
-# deformation (5 layers, 10 iterations) fits up to 218k vertices. Encoders code the rest as geometry.
+# costing two layers' worth to set up (its network and identity starts are both solved). A solve
+# costs about 1 ms + 3.5 µs per vertex (2-core machine), so each counts as at least
+# MIN_SOLVE_VERTICES vertices — otherwise a tiny mesh could ask for a hundred thousand solves of
+# pure overhead. The limit is then about a minute of solves at worst; the default deformation
+# (5 layers, 10 iterations) fits up to 218k vertices. Encoders code the rest as geometry.
 MAX_UNITS = 100
 MAX_ROTATION_ITERATIONS = 100
 MAX_DEFORMATIONS = 16
 MAX_MODEL_WORK = 1 << 24
+MIN_SOLVE_VERTICES = 1024
 
 
 @dataclass
@@ -45,12 +48,17 @@ class DeformModel:
                 self.units, self.rotation_iterations)
 
 
+def solve_cost(n):
+    """What one solve on ``n`` vertices counts for in the budget, in vertex solves."""
+    return max(n, MIN_SOLVE_VERTICES)
+
+
 def work(n, models):
     """Vertex solves a decoder runs to regenerate ``models`` (an iterable of DeformModel) on ``n`` vertices."""
     models = list(models)
     solves = sum(m.rotation_iterations + 1 for m in models)
     setups = {m.key(): m.rotation_iterations + 1 for m in models if m.units}
-    return n * (solves + 2 * sum(setups.values()))
+    return solve_cost(n) * (solves + 2 * sum(setups.values()))
 
 
 def budget_problem(n, models, other_solves=0):

@@ -219,7 +219,7 @@ def choose_handles(rest, fraction):
 def handle_work(n, layers, groups):
     """Vertex solves of ``layers`` handle-predicted layers over ``groups`` editors (each
     editor's factorization counted as two solves)."""
-    return n * (layers * (PREDICTION_ITERATIONS + 1) + 2 * groups)
+    return model_layers.solve_cost(n) * (layers * (PREDICTION_ITERATIONS + 1) + 2 * groups)
 
 
 def solve_budget_problem(n, models, edited_groups):
@@ -330,8 +330,8 @@ class SequenceEncoder:
                 payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
                                                                  image_ratios, fine=intra and mode == "inter")
                 if (predictor is not None and not intra and group not in uneditable
-                        and solve_budget_problem(n, models.values(), edited + [group]) is None
-                        and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step):
+                        and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step
+                        and solve_budget_problem(n, models.values(), edited + [group]) is None):
                     try:
                         trial = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
                                                         target, step, image_ratios)

@@ -4,7 +4,7 @@ import scipy.sparse.linalg as spla
 
 
 def spd_solver(A):
-    """``solve(b)`` for the symmetric positive definite sparse ``A`` (k, k).
+    """``solve(b)`` for the symmetric positive definite sparse ``A`` (k, k); ``b`` is (k,) or (k, r).
 
     SuperLU in symmetric mode: a minimum-degree ordering of ``A + Aᵀ`` and diagonal pivots,
     which an SPD matrix never needs to leave. On mesh Laplacians that halves the fill of the

@@ -74,9 +74,9 @@ class WaveletNetwork:
         """Outputs (n, m) at inputs ``X`` (n, k)."""
         return self.outputs(self.scaled(X))
 
-    def outputs(self, Xs):
-        """Outputs (n, m) at already scaled inputs."""
-        return self.hidden(Xs)[0] @ self.W + Xs @ self.A + self.b
+    def outputs(self, Xs, H=None):
+        """Outputs (n, m) at already scaled inputs (``H``: their unit outputs, if known)."""
+        return (self.hidden(Xs)[0] if H is None else H) @ self.W + Xs @ self.A + self.b
 
     def parameters(self):
         return np.concatenate([self.W.ravel(), self.A.ravel(), self.b, self.T.ravel(), np.log(self.D)])
@@ -90,11 +90,12 @@ class WaveletNetwork:
         return WaveletNetwork(self.families, T.reshape(u, k), D, W.reshape(u, m), A.reshape(k, m), b,
                               self.lo, self.scale, self.report)
 
-    def jacobian(self, Xs):
-        """Residual Jacobian d f / d θ, (n·m, parameters), rows ordered sample-major."""
+    def jacobian(self, Xs, hidden=None):
+        """Residual Jacobian d f / d θ, (n·m, parameters), rows ordered sample-major
+        (``hidden``: ``self.hidden(Xs)``, if known)."""
         n, k = Xs.shape
         u, m = self.W.shape
-        H, G = self.hidden(Xs)
+        H, G = self.hidden(Xs) if hidden is None else hidden
         Z = (Xs[:, None, :] - self.T[None]) / self.D[None, :, None]  # (n, u, k)
         eye = np.eye(m)
         blocks = [np.einsum("nj,op->nojp", H, eye).reshape(n * m, u * m),
@@ -169,12 +170,13 @@ def levenberg_marquardt(network, Xs, Y, iterations=60, tolerance=1e-7, held_out=
     """
     best, best_cost, since = network, _validation_cost(network, held_out), 0
     theta = network.parameters()
-    residual = (network.outputs(Xs) - Y).ravel()
+    hidden = network.hidden(Xs)
+    residual = (network.outputs(Xs, hidden[0]) - Y).ravel()
     cost = float(residual @ residual)
     mu = 1e-3
     done = 0
     for done in range(1, iterations + 1):
-        J = network.jacobian(Xs)
+        J = network.jacobian(Xs, hidden)
         g = J.T @ residual
         JTJ = J.T @ J
         diagonal = np.maximum(np.diag(JTJ), 1e-12)
@@ -186,11 +188,12 @@ def levenberg_marquardt(network, Xs, Y, iterations=60, tolerance=1e-7, held_out=
                 mu *= 10
                 continue
             trial = network.with_parameters(theta + step)
-            trial_residual = (trial.outputs(Xs) - Y).ravel()
+            trial_hidden = trial.hidden(Xs)
+            trial_residual = (trial.outputs(Xs, trial_hidden[0]) - Y).ravel()
             trial_cost = float(trial_residual @ trial_residual)
             if np.isfinite(trial_cost) and trial_cost < cost:
                 gain = (cost - trial_cost) / max(cost, 1e-300)
-                network, theta, residual, cost = trial, theta + step, trial_residual, trial_cost
+                network, theta, hidden, residual, cost = trial, theta + step, trial_hidden, trial_residual, trial_cost
                 mu = max(mu / 3, 1e-12)
                 improved = True
                 break

@@ -158,3 +158,23 @@ def test_closest_rotations_match_the_svd_answer_on_every_kind_of_matrix():
     np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-12)
     assert np.linalg.det(R).min() > 0.999999
     np.testing.assert_allclose(R[100], np.eye(3), atol=1e-15)
+
+
+def test_rotation_fit_recovers_a_rigid_rotation_at_every_vertex_and_sums_each_edge_at_both_ends(sphere):
+    from addon.core.laplacian_editing import RotationFit
+
+    V, F = sphere
+    coo = cotangent_laplacian(V, F)[0].tocoo()
+    upper = coo.row < coo.col
+    edges, weights = np.stack([coo.row[upper], coo.col[upper]], axis=1), np.abs(coo.data[upper])
+    fit = RotationFit(V, edges, weights)
+    R = rotation_z(0.7) @ np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]])
+    np.testing.assert_allclose(fit(V @ R.T + [3.0, -1.0, 2.0]), np.broadcast_to(R, (len(V), 3, 3)), atol=1e-12)
+    # one vertex's fit is the Procrustes answer over exactly its own edges, from either end
+    X = V + np.random.default_rng(3).normal(scale=0.05, size=V.shape)
+    v = 17
+    mine = (edges == v).any(axis=1)
+    other = np.where(edges[mine, 0] == v, edges[mine, 1], edges[mine, 0])
+    S = ((weights[mine, None, None] * (X[v] - X[other])[:, :, None]) * (V[v] - V[other])[:, None, :]).sum(axis=0)
+    U, _, Vt = np.linalg.svd(S)
+    np.testing.assert_allclose(fit(X)[v], U @ Vt, atol=1e-10)

@@ -251,13 +251,39 @@ def test_model_layers_costing_more_than_the_budget_are_refused_before_any_solve(
 
     frames, models, data = model_coded
     n = frames.shape[1]
-    assert model_layers.work(n, models.values()) == n * 3 * 5  # no network: no setup solves
-    monkeypatch.setattr(model_layers, "MAX_MODEL_WORK", n * 3 * 5 - 1)
+    assert n < model_layers.MIN_SOLVE_VERTICES  # so every solve counts as MIN_SOLVE_VERTICES vertices
+    cost = model_layers.MIN_SOLVE_VERTICES * 3 * 5  # 3 layers of 4 + 1 solves; no network: no setup solves
+    assert model_layers.work(n, models.values()) == cost
+    monkeypatch.setattr(model_layers, "MAX_MODEL_WORK", cost - 1)
     monkeypatch.setattr(model_layers, "regenerate", lambda *args: pytest.fail("a solve ran"))
     with pytest.raises(OwvError, match="vertex solves"):
         sc.decode_sequence(data)
     with pytest.raises(ValueError, match="vertex solves"):
         encoder.encode(frames, 1e-4, models=models)
+
+
+def test_many_model_layers_of_a_tiny_mesh_are_refused_for_their_fixed_cost_per_solve(monkeypatch):
+    """Each rotation iteration costs ~1.5 ms whatever the mesh: 199 layers at 100 iterations on
+    12 vertices (a 6 KB stream) took 33 s to decode when the budget counted 12 vertices a solve."""
+    from dataclasses import replace
+
+    from addon.core import model_layers
+    from addon.core.model_layers import DeformModel
+
+    V, F = icosphere(0)
+    S = V / np.linalg.norm(V, axis=1, keepdims=True)
+    tiny = sequence_encoder(V, F, S, len(V), size=33)
+    handles = np.arange(4)
+    models = {k: DeformModel(0, k / 199, handles, V[handles] * 1.1, None, 1.0, 0, 0) for k in range(1, 200)}
+    data = tiny.encode(np.stack([V] * 200), 1e-4, models=models).data
+    heavy = {k: replace(m, rotation_iterations=100) for k, m in models.items()}
+    forged = _rebuilt(data, lambda kind, body: (kind, model_layers.payload(int.from_bytes(body[:4], "little"),
+                                                heavy[int.from_bytes(body[:4], "little")])
+                                                if kind == "MODL" else body))
+    assert len(forged) < 20_000  # 19 KB
+    monkeypatch.setattr(model_layers, "regenerate", lambda *args: pytest.fail("a solve ran"))
+    with pytest.raises(OwvError, match="20,581,376 vertex solves"):  # 199 · 101 · 1024
+        sc.decode_sequence(forged)
 
 
 def test_compress_sequence_codes_geometry_when_the_models_cost_too_much(model_coded, encoder, monkeypatch):
