@@ -211,11 +211,10 @@ class SymmetricDirichlet:
 
         # Tangent coordinates z_c of corner c move its frame coordinates by R_c z_c with
         # R_c = frames @ T_c, so dJ_ij/dz_cp = R_c[i, p]·G_c[j] and each mode Q contributes
-        # λ·r rᵀ with r_cp = Σ_i (Σ_j Q_ij G_cj) R_c[i, p].
+        # λ·r rᵀ with r_cp = Σ_ij Q_ij K[ij, cp], K[ij, cp] = R_c[i, p]·G_c[j].
         R = np.stack([x, y], axis=1)[:, None] @ T[F]  # (m, corner, 2, 2): R[c, i, p]
-        W = np.stack([modes[:, :, 0, None] * G[:, None, :, 0] + modes[:, :, 1, None] * G[:, None, :, 1],
-                      modes[:, :, 2, None] * G[:, None, :, 0] + modes[:, :, 3, None] * G[:, None, :, 1]], axis=-1)
-        r = np.swapaxes(np.swapaxes(W, 1, 2) @ R, 1, 2).reshape(len(F), 4, 6)  # (m, mode, 6)
+        K = R.transpose(0, 2, 1, 3)[:, :, None] * G.transpose(0, 2, 1)[:, None, :, :, None]  # (m, i, j, c, p)
+        r = modes @ K.reshape(len(F), 4, 6)  # (m, mode, 6)
         hessians = (np.swapaxes(r, 1, 2) * (area[:, None] * eigen)[:, None, :]) @ r
 
         g3 = g_u[:, :, 0, None] * x[:, None] + g_u[:, :, 1, None] * y[:, None]  # (m, corner, xyz)
