@@ -263,8 +263,8 @@ def test_model_layers_costing_more_than_the_budget_are_refused_before_any_solve(
 
 
 def test_many_model_layers_of_a_tiny_mesh_are_refused_for_their_fixed_cost_per_solve(monkeypatch):
-    """Each rotation iteration costs ~1.5 ms whatever the mesh: 199 layers at 100 iterations on
-    12 vertices (a 6 KB stream) took 33 s to decode when the budget counted 12 vertices a solve."""
+    """Each solve costs ~1 ms whatever the mesh: 199 layers at 100 iterations on 12 vertices (a
+    6 KB stream) took 33 s to decode when the budget counted 12 vertices a solve."""
     from dataclasses import replace
 
     from addon.core import model_layers
@@ -276,10 +276,13 @@ def test_many_model_layers_of_a_tiny_mesh_are_refused_for_their_fixed_cost_per_s
     handles = np.arange(4)
     models = {k: DeformModel(0, k / 199, handles, V[handles] * 1.1, None, 1.0, 0, 0) for k in range(1, 200)}
     data = tiny.encode(np.stack([V] * 200), 1e-4, models=models).data
-    heavy = {k: replace(m, rotation_iterations=100) for k, m in models.items()}
-    forged = _rebuilt(data, lambda kind, body: (kind, model_layers.payload(int.from_bytes(body[:4], "little"),
-                                                heavy[int.from_bytes(body[:4], "little")])
-                                                if kind == "MODL" else body))
+
+    def heavier(kind, body):  # every model layer resealed at the operator's 100 rotation iterations
+        if kind != "MODL":
+            return kind, body
+        k = int.from_bytes(body[:4], "little")
+        return kind, model_layers.payload(k, replace(models[k], rotation_iterations=100))
+    forged = _rebuilt(data, heavier)
     assert len(forged) < 20_000  # 19 KB
     monkeypatch.setattr(model_layers, "regenerate", lambda *args: pytest.fail("a solve ran"))
     with pytest.raises(OwvError, match="20,581,376 vertex solves"):  # 199 · 101 · 1024
