@@ -26,6 +26,23 @@ def test_varints_round_trip_and_refuse_garbage():
         varint.decode(b"\x80\x80", 1)
 
 
+@pytest.mark.parametrize("length", [0, 1, 4096, 4097, 70_000])
+def test_packing_finds_matches_across_the_whole_input(length):
+    half = np.random.default_rng(length).integers(0, 256, length // 2, dtype=np.uint8).tobytes()
+    raw = half + half + b"\0" * (length % 2)  # the second half: one match, half the input back
+    packed = varint.pack(raw)
+    assert varint.unpack(packed, length) == raw
+    assert len(packed) <= 0.55 * length + 64
+    if length:
+        with pytest.raises(ValueError):
+            varint.unpack(packed, length - 1)
+
+
+def test_packing_a_blob_beyond_the_largest_dictionary():
+    raw = bytes(9 << 20)
+    assert varint.unpack(varint.pack(raw), len(raw)) == raw
+
+
 def test_full_layer_is_lossless_up_to_the_quantizer(ellipsoid):
     V, F, S, image = ellipsoid
     encoded = compress.encode(V, image, 65, keep=(5, 100), quant_bits=16)
