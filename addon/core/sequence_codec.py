@@ -188,22 +188,27 @@ def _design(references, channel):
 
 def _fit_predictor(references, target):
     """f32 coefficients (3, p) and the prediction (n, 3) they give."""
-    prediction = np.empty_like(target)
     coefficients = []
     for channel in range(3):
         base, M = _design(references, channel)
         scale = np.linalg.norm(M, axis=0)
         scale[scale == 0] = 1.0
         x = np.linalg.lstsq(M / scale, target[:, channel] - base, rcond=1e-9)[0] / scale
-        x = x.astype(np.float32)
-        prediction[:, channel] = base + M @ x.astype(np.float64)
-        coefficients.append(x)
-    return np.array(coefficients), prediction
+        coefficients.append(x.astype(np.float32))
+    coefficients = np.array(coefficients)
+    return coefficients, _apply_predictor(references, coefficients)
 
 
 def _apply_predictor(references, coefficients):
-    return np.column_stack([base + M @ coefficients[c].astype(np.float64)
-                            for c, (base, M) in enumerate(_design(references, c) for c in range(3))])
+    """The prediction (n, 3) of f32 ``coefficients`` (3, p) from the decoded ``references``, as
+    :func:`_design`'s columns would give it, without building them (the decoder's main cost)."""
+    last = references[-1]
+    x = coefficients.astype(np.float64)
+    r = len(references) - 1
+    prediction = last + last @ x[:, r:r + 3].T + x[:, r + 3]
+    for j, reference in enumerate(references[:-1]):
+        prediction += (reference - last) * x[:, j]
+    return prediction
 
 
 def choose_handles(rest, fraction):

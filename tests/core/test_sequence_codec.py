@@ -62,6 +62,19 @@ def test_every_coordinate_is_within_the_dead_zone(sphere, encoder, mode, step):
     assert error.max() > 0.4 * step  # the bound is tight, not vacuous
 
 
+def test_prediction_is_its_design_columns_times_the_coefficients():
+    rng = np.random.default_rng(3)
+    references = [rng.normal(size=(50, 3)) for _ in range(4)]
+    target = references[-1] + 0.3 * (references[0] - references[-1]) + 0.01 * rng.normal(size=(50, 3))
+    coefficients, prediction = sc._fit_predictor(references, target)
+    assert coefficients.shape == (3, 3 + 3 + 1) and coefficients.dtype == np.float32
+    for channel in range(3):
+        base, M = sc._design(references, channel)
+        assert np.allclose(prediction[:, channel], base + M @ coefficients[channel].astype(np.float64), atol=1e-12)
+    assert np.allclose(coefficients[:, 0], 0.3, atol=0.02)  # the first reference's weight, by construction
+    assert np.array_equal(sc._apply_predictor(references, coefficients), prediction)
+
+
 def test_dead_zone_by_hand():
     x = np.array([-1.7, -0.66, -0.6, 0.0, 0.64, 0.66, 1.2, 1.66, 2.5])
     np.testing.assert_array_equal(sc._dead_zone(x, 0.65), [-2, -1, 0, 0, 0, 1, 1, 2, 2])
