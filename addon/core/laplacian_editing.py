@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .sparse_spd import spd_solver
-from .vector import cross
+from .vector import cross, cross_columns
 
 
 def cotangent_laplacian(V, F):
@@ -44,17 +44,12 @@ def cotangent_laplacian(V, F):
     return L.tocsr(), np.maximum(M, 1e-300)
 
 
-def _cross(a, b):
-    """Cross products of the columns of (3, k) arrays."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def _cofactor(X):
     """Cofactor matrices (3, 3, k) and determinants (k,) of ``X`` (3, 3, k): ``X⁻ᵀ = cofactor / det``.
 
     Matrices last, so that every entry is one contiguous (k,) row (3× faster than (k, 3, 3))."""
     c0, c1, c2 = X[:, 0], X[:, 1], X[:, 2]
-    C = np.stack([_cross(c1, c2), _cross(c2, c0), _cross(c0, c1)], axis=1)
+    C = np.stack([cross_columns(c1, c2), cross_columns(c2, c0), cross_columns(c0, c1)], axis=1)
     return C, (c0 * C[:, 0]).sum(axis=0)
 
 
@@ -175,7 +170,6 @@ class LaplacianEditor:
         if bool(self.pull) != (pull is not None):
             raise ValueError("pull points go with an editor made with a pull weight, and only with one")
         targets = np.asarray(targets, dtype=np.float64)
-        n = len(self.V)
         X = self.V.copy() if guide is None else np.asarray(guide, dtype=np.float64).copy()
         X[self.constrained] = targets
         R = None if guide is None else self.fit_rotations(X)

@@ -18,9 +18,9 @@ from .owv_stream import OwvError, Reader
 # solves): the deform operator's own limits on units and rotation iterations, a few distinct
 # deformations per stream, and MAX_MODEL_WORK vertex solves in all, a deformation with a network
 # costing two layers' worth to set up (its network and identity starts are both solved). A solve
-# costs about 1 ms + 3.5 µs per vertex (2-core machine), so each counts as at least
-# MIN_SOLVE_VERTICES vertices — otherwise a tiny mesh could ask for a hundred thousand solves of
-# pure overhead. The limit is then about a minute of solves at worst; the default deformation
+# costs about 1 ms + 3.5–7 µs per vertex (2-core machine; ellipsoid, fandisk), so each counts
+# as at least MIN_SOLVE_VERTICES vertices — otherwise a tiny mesh could ask for a hundred thousand solves of
+# pure overhead. The limit is then one to two minutes of solves at worst; the default deformation
 # (5 layers, 10 iterations) fits up to 218k vertices. Encoders code the rest as geometry.
 MAX_UNITS = 100
 MAX_ROTATION_ITERATIONS = 100

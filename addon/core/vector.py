@@ -3,7 +3,11 @@
 import numpy as np
 
 
+def cross_columns(a, b):
+    """Cross products of the columns of (3, k) arrays (component first, so each is a (k,) row)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def cross(a, b):
     """Row-wise cross product of (m, 3) arrays (about twice as fast as ``np.cross``)."""
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+    return np.stack(cross_columns(a.T, b.T), axis=1)
