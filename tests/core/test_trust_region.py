@@ -1,8 +1,10 @@
 import numpy as np
 
 from addon.core.distortion_energy import SymmetricDirichlet
-from addon.core.trust_region import (_TangentHessianPattern, first_flip, minimize_on_spheres, smallest_positive_roots,
-                                     tangent_bases)
+import scipy.sparse as sp
+
+from addon.core.trust_region import (VertexBlockPreconditioner, _TangentHessianPattern, first_flip, minimize_on_spheres,
+                                     smallest_positive_roots, tangent_bases)
 from tests import shapes
 
 
@@ -13,6 +15,18 @@ def test_tangent_bases_are_orthonormal_and_tangent():
     for a, b in ((t1, P), (t2, P), (t1, t2)):
         assert np.allclose(np.sum(a * b, axis=1), 0, atol=1e-12)
     assert np.allclose(np.linalg.norm(t1, axis=1), 1) and np.allclose(np.linalg.norm(t2, axis=1), 1)
+
+
+def test_block_preconditioner_inverts_each_vertex_block_and_falls_back_to_the_diagonal():
+    blocks = [np.array([[4.0, 1.0], [1.0, 2.0]]), np.array([[1.0, 3.0], [3.0, 1.0]]),  # SPD; indefinite
+              np.array([[-1.0, 0.5], [0.5, 2.0]])]  # negative diagonal entry
+    H = sp.block_diag(blocks).tocsr() + sp.csr_matrix(([9.0, 9.0], ([0, 3], [3, 0])), shape=(6, 6))
+    M = VertexBlockPreconditioner(H)  # the coupling between vertices 0 and 1 is left out
+    v = np.array([1.0, -2.0, 0.5, 3.0, -1.0, 4.0])
+    assert np.allclose(M.apply(v)[:2], blocks[0] @ v[:2])
+    assert np.allclose(M.solve(v)[:2], np.linalg.solve(blocks[0], v[:2]))
+    assert np.allclose(M.apply(v)[2:], [0.5, 3.0, -1.0, 8.0])  # diag(1, 1), then diag(1 for −1, 2)
+    assert np.allclose(M.solve(M.apply(v)), v)
 
 
 def test_smallest_positive_roots_hand_checked():
