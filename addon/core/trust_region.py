@@ -190,6 +190,8 @@ def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
     """Approximately minimize ``gᵀz + ½zᵀHz`` subject to ``‖z‖_M ≤ radius`` for the preconditioner
     ``M`` (a :class:`VertexBlockPreconditioner`).
 
+    The M-norms of the iterate and the direction follow CG's recurrences (Conn, Gould and Toint,
+    Trust-Region Methods, §7.5), so each iteration applies ``H`` once and ``M⁻¹`` once.
     Returns the step, the number of CG iterations and whether the step reached the boundary.
     """
     z = np.zeros_like(g)
@@ -198,30 +200,30 @@ def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
     d = -y
     ry = r @ y
     ry0 = ry
+    zMz, zMd, dMd = 0.0, 0.0, ry  # zᵀMz, zᵀMd, dᵀMd
 
-    def to_boundary(z, d):
-        Md = M.apply(d)
-        a = d @ Md
-        b = 2 * (z @ Md)
-        c = z @ M.apply(z) - radius ** 2
-        return z + (-b + np.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a) * d
+    def to_boundary():
+        tau = (-zMd + np.sqrt(max(zMd * zMd + dMd * (radius ** 2 - zMz), 0.0))) / dMd
+        return z + tau * d
 
     for iteration in range(max_iterations):
         Hd = H @ d
         curvature = d @ Hd
         if curvature <= 0:
-            return to_boundary(z, d), iteration + 1, True
+            return to_boundary(), iteration + 1, True
         alpha = ry / curvature
-        z_next = z + alpha * d
-        if z_next @ M.apply(z_next) >= radius ** 2:
-            return to_boundary(z, d), iteration + 1, True
-        z = z_next
+        zMz_next = zMz + 2 * alpha * zMd + alpha * alpha * dMd
+        if zMz_next >= radius ** 2:
+            return to_boundary(), iteration + 1, True
+        z = z + alpha * d
         r = r + alpha * Hd
         y = M.solve(r)
         ry_next = r @ y
         if ry_next <= tolerance ** 2 * ry0:  # residual in the preconditioner's norm
             return z, iteration + 1, False
-        d = -y + (ry_next / ry) * d
+        beta = ry_next / ry
+        zMz, zMd, dMd = zMz_next, beta * (zMd + alpha * dMd), ry_next + beta * beta * dMd
+        d = -y + beta * d
         ry = ry_next
     return z, max_iterations, False
 

@@ -4,7 +4,7 @@ from addon.core.distortion_energy import SymmetricDirichlet
 import scipy.sparse as sp
 
 from addon.core.trust_region import (VertexBlockPreconditioner, _TangentHessianPattern, first_flip, minimize_on_spheres,
-                                     smallest_positive_roots, tangent_bases)
+                                     smallest_positive_roots, steihaug_cg, tangent_bases)
 from tests import shapes
 
 
@@ -27,6 +27,35 @@ def test_block_preconditioner_inverts_each_vertex_block_and_falls_back_to_the_di
     assert np.allclose(M.solve(v)[:2], np.linalg.solve(blocks[0], v[:2]))
     assert np.allclose(M.apply(v)[2:], [0.5, 3.0, -1.0, 8.0])  # diag(1, 1), then diag(1 for −1, 2)
     assert np.allclose(M.solve(M.apply(v)), v)
+
+
+def _spd_test_problem():
+    """A random SPD 2n × 2n tangent-like Hessian with coupled vertex blocks, and a gradient."""
+    rng = np.random.default_rng(3)
+    A = 3 * sp.random(40, 40, density=0.2, random_state=4)
+    H = (A @ A.T + sp.block_diag([np.array([[2.0, 0.7], [0.7, 1.0]])] * 20)).tocsr()
+    return H, rng.normal(size=40)
+
+
+def test_steihaug_cg_without_an_active_radius_gives_the_newton_step():
+    H, g = _spd_test_problem()
+    z, iterations, on_boundary = steihaug_cg(H, g, np.inf, VertexBlockPreconditioner(H), 200, 1e-10)
+    assert not on_boundary and iterations < 200
+    assert np.allclose(z, -np.linalg.solve(H.toarray(), g), atol=1e-8)
+
+
+def test_steihaug_cg_stops_on_the_radius_in_the_preconditioner_norm():
+    H, g = _spd_test_problem()
+    M = VertexBlockPreconditioner(H)
+    newton = -np.linalg.solve(H.toarray(), g)
+    radius = 0.6 * np.sqrt(newton @ M.apply(newton))  # hit after a few CG iterations
+    z, iterations, on_boundary = steihaug_cg(H, g, radius, M, 200, 1e-10)
+    assert on_boundary and iterations > 3
+    assert np.isclose(np.sqrt(z @ M.apply(z)), radius, rtol=1e-10)  # the recurrences' norm is the true one
+    assert g @ z + 0.5 * z @ (H @ z) < 0  # a descent step
+    # Steihaug's path is monotone in the M-norm, so a radius past the Newton step is never hit.
+    z_far, _, far_on_boundary = steihaug_cg(H, g, 1.01 * np.sqrt(newton @ M.apply(newton)), M, 200, 1e-10)
+    assert not far_on_boundary and np.allclose(z_far, newton, atol=1e-8)
 
 
 def test_smallest_positive_roots_hand_checked():
