@@ -12,7 +12,7 @@ isotropic energy, negative eigenvalues clamped; Smith, de Goes and Kim 2019).
 
 import numpy as np
 
-from .vector import cross
+from .vector import cross, cross_columns
 
 CHUNK = 8192  # triangles per pass of the derivatives: their temporaries stay cache-sized
 
@@ -40,20 +40,9 @@ def _edge_matrices(P, F, x, y):
                      np.einsum("ij,ij->i", e1, y), np.einsum("ij,ij->i", e2, y)], axis=1)
 
 
-def _product(A, B):
-    """Row-major flattened 2×2 products ``A @ B``: (m, 4), (m, 4) → (m, 4)."""
-    return np.stack([A[:, 0] * B[:, 0] + A[:, 1] * B[:, 2], A[:, 0] * B[:, 1] + A[:, 1] * B[:, 3],
-                     A[:, 2] * B[:, 0] + A[:, 3] * B[:, 2], A[:, 2] * B[:, 1] + A[:, 3] * B[:, 3]], axis=1)
-
-
 def _inverse(A):
     det = A[:, 0] * A[:, 3] - A[:, 1] * A[:, 2]
     return np.stack([A[:, 3], -A[:, 1], -A[:, 2], A[:, 0]], axis=1) / det[:, None]
-
-
-def _outer(u, v):
-    """Flattened ``u vᵀ`` for 2-vectors given as (m, 2) arrays."""
-    return np.stack([u[:, 0] * v[:, 0], u[:, 0] * v[:, 1], u[:, 1] * v[:, 0], u[:, 1] * v[:, 1]], axis=1)
 
 
 def svd2(J):
@@ -67,11 +56,21 @@ def svd2(J):
     -------
     phi : (m,), sigma : (m, 2) with ``σ₁ ≥ |σ₂|`` (``σ₂ < 0`` when det J < 0), psi : (m,)
     """
-    a, b, c, d = J.T
+    phi, s1, s2, psi = _svd2_parts(*J.T)
+    return phi, np.stack([s1, s2], axis=1), psi
+
+
+def _svd2_parts(a, b, c, d):
+    """:func:`svd2` of the matrices ``[[a, b], [c, d]]`` given as four (m,) arrays: φ, σ₁, σ₂, ψ."""
     E, Fh, G, H = (a + d) / 2, (a - d) / 2, (c + b) / 2, (c - b) / 2
     a1, a2 = np.arctan2(G, Fh), np.arctan2(H, E)
     Q, R = np.hypot(E, H), np.hypot(Fh, G)
-    return (a2 + a1) / 2, np.stack([Q + R, Q - R], axis=1), (a1 - a2) / 2
+    return (a2 + a1) / 2, Q + R, Q - R, (a1 - a2) / 2
+
+
+def _dot(a, b):
+    """Column-wise dot products of (3, k) arrays → (k,)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def _psi(s1, s2, beta):
@@ -101,44 +100,59 @@ class SymmetricDirichlet:
         area = 0.5 * np.abs(Dm[:, 0] * Dm[:, 3] - Dm[:, 1] * Dm[:, 2])
         scale = np.sqrt(4 * np.pi / area.sum())
         self.area = area * scale ** 2
-        self.Dm_inv = _inverse(Dm * scale)
-        # J = Σ_corner u_corner ⊗ G[corner]: row c of G is d(J row)/d(u_c), (m, 3, 2).
-        rows = self.Dm_inv.reshape(-1, 2, 2)
-        self.G = np.stack([-(rows[:, 0] + rows[:, 1]), rows[:, 0], rows[:, 1]], axis=1)
-        self._corner_gradients = None  # (m, 3, 3) scratch of derivatives(), allocated once
+        # The arithmetic below runs on component rows ((k,) arrays), not on (k, 4) or (k, 3, 2)
+        # blocks, whose strided columns cost numpy several times more per element.
+        self._Dm_inv = np.ascontiguousarray(_inverse(Dm * scale).T)  # (4, m): J = edges @ Dm⁻¹
+        # J = Σ_corner u_corner ⊗ G[corner]: G[c, j] = d(J row)/d(u_c)[j], (3 corners, 2, m).
+        d0, d1, d2, d3 = self._Dm_inv
+        self._G = np.array([[-(d0 + d2), -(d1 + d3)], [d0, d1], [d2, d3]])
+        self._corners = np.ascontiguousarray(self.F.T)  # (3, m)
+        self._corner_gradients = None  # (3 xyz, 3 corners, m) scratch of derivatives(), allocated once
 
     def feasible(self, S):
         """True when every spherical triangle is positively oriented (det(a, b, c) > 0)."""
         a, b, c = S[self.F[:, 0]], S[self.F[:, 1]], S[self.F[:, 2]]
         return bool(np.all(np.einsum("ij,ij->i", a, cross(b, c)) > 0))
 
-    def _jacobians(self, S, part=slice(None)):
-        """Jacobians (m, 4) of the map onto each sphere triangle seen along its mean direction
-        (of the triangles ``part``, default all).
+    def _jacobians(self, St, part):
+        """Jacobians of the map onto the sphere triangles ``part``, seen along their mean directions.
 
-        Projecting onto the plane orthogonal to ``a + b + c`` (not the chord plane) makes the
-        projected area ``3·det(a, b, c) / (2|a + b + c|)``, so the energy's barrier at zero
-        area is exactly the flip of the spherical triangle.
+        ``St`` is the (3, n) transposed positions. Projecting onto the plane orthogonal to
+        ``a + b + c`` (not the chord plane) makes the projected area ``3·det(a, b, c) / (2|a + b + c|)``,
+        so the energy's barrier at zero area is exactly the flip of the spherical triangle.
+
+        Returns the four entries of J (k,) each, the frame ``x, y`` (3, k) and the frame-turn
+        terms ``e1·n, e2·n, |a + b + c|`` (k,).
         """
-        F = self.F[part]
-        m = S[F].sum(axis=1)
-        m_norm = np.linalg.norm(m, axis=1)
-        normal = m / m_norm[:, None]
-        x, y = _frames(S, F, normal)
-        return _product(_edge_matrices(S, F, x, y), self.Dm_inv[part]), x, y, normal, m_norm
+        corners = self._corners[:, part]
+        a, b, c = St[:, corners[0]], St[:, corners[1]], St[:, corners[2]]
+        mean = a + b + c
+        mean_norm = np.sqrt(_dot(mean, mean))
+        normal = mean / mean_norm
+        e1, e2 = b - a, c - a
+        e1n, e2n = _dot(e1, normal), _dot(e2, normal)
+        x = e1 - e1n * normal
+        e1x = np.sqrt(_dot(x, x))  # e1 in the frame is (e1x, 0): x follows it, y is orthogonal
+        x /= e1x
+        y = cross_columns(normal, x)
+        e2x, e2y = _dot(e2, x), _dot(e2, y)
+        d0, d1, d2, d3 = self._Dm_inv[:, part]
+        J = (e1x * d0 + e2x * d2, e1x * d1 + e2x * d3, e2y * d2, e2y * d3)
+        return J, x, y, (e1n, e2n, mean_norm)
 
     def value(self, S):
         """Energy of positions ``S`` (n, 3); ``inf`` when a triangle is flipped or degenerate."""
         if not self.feasible(S):
             return np.inf
-        density = np.empty(len(self.F))
+        St = np.ascontiguousarray(S.T)
+        value = 0.0
         for start in range(0, len(self.F), CHUNK):  # chunks: no mesh-sized temporaries
             part = slice(start, start + CHUNK)
-            sigma = svd2(self._jacobians(S, part)[0])[1]
-            if np.any(sigma[:, 1] <= 0):
+            _, s1, s2, _ = _svd2_parts(*self._jacobians(St, part)[0])
+            if np.any(s2 <= 0):
                 return np.inf
-            density[part] = _psi(sigma[:, 0], sigma[:, 1], self.area_weight)
-        return float(np.sum(self.area * density))
+            value += float(np.sum(self.area[part] * _psi(s1, s2, self.area_weight)))
+        return value
 
     def derivatives(self, S, T, hessians=None):
         """Energy, gradient and per-triangle PSD Hessians in the vertices' tangent coordinates.
@@ -147,7 +161,7 @@ class SymmetricDirichlet:
         ----------
         S : (n, 3) float    positions on the unit sphere
         T : (n, 3, 2) float orthonormal tangent basis at each position
-        hessians : (m, 6, 6) float64 array or None
+        hessians : (6, 6, m) float64 array or None
             Filled and returned instead of a new array (an optimizer's buffer: on a large mesh
             a fresh array every iteration costs more in page faults than in arithmetic).
 
@@ -156,48 +170,57 @@ class SymmetricDirichlet:
         value : float
         gradient : (n, 3) float64
             Euclidean gradient (the caller projects it; its radial part is the curvature term).
-        hessians : (m, 6, 6) float64
+        hessians : (6, 6, m) float64
             PSD approximation of each triangle's Hessian in the tangent coordinates of its
-            corners ``(a, b, c)``, two per corner.
+            corners ``(a, b, c)``, two per corner; entry ``[2c + p, 2c' + q, t]`` of triangle t.
         """
-        value = 0.0
+        m = len(self.F)
         if self._corner_gradients is None:
-            self._corner_gradients = np.empty((len(self.F), 3, 3))
-        corner_gradients = self._corner_gradients
+            self._corner_gradients = np.empty((3, 3, m))
         if hessians is None:
-            hessians = np.empty((len(self.F), 6, 6))
-        for start in range(0, len(self.F), CHUNK):
+            hessians = np.empty((6, 6, m))
+        St = np.ascontiguousarray(S.T)
+        Tt = np.ascontiguousarray(T.transpose(1, 2, 0))  # (3 xyz, 2, n)
+        value = 0.0
+        for start in range(0, m, CHUNK):
             part = slice(start, start + CHUNK)
-            chunk_value, corner_gradients[part], hessians[part] = self._triangle_derivatives(S, T, part)
-            value += chunk_value
+            value += self._triangle_derivatives(St, Tt, part, self._corner_gradients[:, :, part], hessians[:, :, part])
         gradient = np.empty((self.n, 3))
         for d in range(3):
-            gradient[:, d] = np.bincount(self.F.ravel(), weights=corner_gradients[:, :, d].ravel(), minlength=self.n)
+            gradient[:, d] = np.bincount(self._corners.ravel(), weights=self._corner_gradients[d].ravel(),
+                                         minlength=self.n)
         return value, gradient, hessians
 
-    def _triangle_derivatives(self, S, T, part):
-        """Energy, corner gradients (k, 3, 3) and PSD Hessians (k, 6, 6) of the triangles ``part``."""
-        F, G, area, beta = self.F[part], self.G[part], self.area[part], self.area_weight
-        J, x, y, normal, m_norm = self._jacobians(S, part)
-        phi, sigma, psi = svd2(J)
-        s1, s2 = sigma[:, 0], sigma[:, 1]
+    def _triangle_derivatives(self, St, Tt, part, corner_gradients, hessians):
+        """Energy of the triangles ``part``; fills their corner gradients (3 xyz, 3 corners, k) and
+        PSD Hessians (6, 6, k)."""
+        G, area, beta = self._G[:, :, part], self.area[part], self.area_weight
+        J, x, y, (e1n, e2n, mean_norm) = self._jacobians(St, part)
+        phi, s1, s2, psi = _svd2_parts(*J)
         det = s1 * s2
         value = float(np.sum(area * _psi(s1, s2, beta)))
         psi1 = 2 * s1 - 2 * s1 ** -3 + beta * (s2 - 1 / (s1 * det))
         psi2 = 2 * s2 - 2 * s2 ** -3 + beta * (s1 - 1 / (s2 * det))
+        u1 = (np.cos(phi), np.sin(phi))
+        u2 = (-u1[1], u1[0])
+        v1 = (np.cos(psi), np.sin(psi))
+        v2 = (-v1[1], v1[0])
+        # J = R(φ) diag(σ) R(ψ)ᵀ, so for the outer product u vᵀ of its singular vectors,
+        # d(u·J v)/d(frame coordinates of corner c) = (G_c·v) u: these carry the gradient
+        # dψ/dJ = ψ₁ u₁v₁ᵀ + ψ₂ u₂v₂ᵀ and every Hessian mode below.
+        Gv1 = [G[c, 0] * v1[0] + G[c, 1] * v1[1] for c in range(3)]
+        Gv2 = [G[c, 0] * v2[0] + G[c, 1] * v2[1] for c in range(3)]
 
-        u1, u2 = np.stack([np.cos(phi), np.sin(phi)], 1), np.stack([-np.sin(phi), np.cos(phi)], 1)
-        v1, v2 = np.stack([np.cos(psi), np.sin(psi)], 1), np.stack([-np.sin(psi), np.cos(psi)], 1)
-        d1, d2 = _outer(u1, v1), _outer(u2, v2)
-        P = psi1[:, None] * d1 + psi2[:, None] * d2  # dψ/dJ
-        # dψ/du_c[i] = Σ_j P[i, j] G[c, j]: frame-coordinate gradient of each corner, (m, 3, 2).
-        g_u = np.stack([G[:, :, 0] * P[:, None, 0] + G[:, :, 1] * P[:, None, 1],
-                        G[:, :, 0] * P[:, None, 2] + G[:, :, 1] * P[:, None, 3]], axis=2)
-        g_u *= area[:, None, None]
+        g1, g2 = area * psi1, area * psi2
+        for c in range(3):  # frame gradient (gx, gy) of corner c in xyz, (3, k)
+            gx = g1 * Gv1[c] * u1[0] + g2 * Gv2[c] * u2[0]
+            gy = g1 * Gv1[c] * u1[1] + g2 * Gv2[c] * u2[1]
+            corner_gradients[:, c] = gx * x + gy * y
+        # The projection plane turns with a + b + c; that adds the same vector to each corner.
+        turn = -(e1n * corner_gradients[:, 1] + e2n * corner_gradients[:, 2]) / mean_norm
+        corner_gradients += turn[:, None]
 
         # Eigensystem of d²ψ/dJ²: two scaling modes, twist, flip; negatives clamped to 0.
-        twist = (_outer(u2, v1) - _outer(u1, v2)) / np.sqrt(2)
-        flip = (_outer(u2, v1) + _outer(u1, v2)) / np.sqrt(2)
         lam_twist = 2 - 2 * (s1 ** -3 + s2 ** -3) / (s1 + s2) + beta * (1 - det ** -2)
         lam_flip = 2 + 2 * (s1 * s1 + s1 * s2 + s2 * s2) / det ** 3 + beta * (det ** -2 - 1)
         h11 = 2 + 6 * s1 ** -4 + 2 * beta / (s1 ** 2 * det)
@@ -205,24 +228,30 @@ class SymmetricDirichlet:
         h12 = beta * (1 + det ** -2)
         mean, half_gap = (h11 + h22) / 2, np.hypot((h11 - h22) / 2, h12)
         angle = 0.5 * np.arctan2(2 * h12, h11 - h22)
-        cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
-        modes = np.stack([cos * d1 + sin * d2, cos * d2 - sin * d1, twist, flip], axis=1)  # (m, 4, 4)
-        eigen = np.maximum(np.stack([mean + half_gap, mean - half_gap, lam_twist, lam_flip], axis=1), 0.0)
+        cos, sin = np.cos(angle), np.sin(angle)
+        weights = [area * np.maximum(lam, 0.0) for lam in (mean + half_gap, mean - half_gap, lam_twist, lam_flip)]
 
         # Tangent coordinates z_c of corner c move its frame coordinates by R_c z_c with
-        # R_c = frames @ T_c, so dJ_ij/dz_cp = R_c[i, p]·G_c[j] and each mode Q contributes
-        # λ·r rᵀ with r_cp = Σ_ij Q_ij K[ij, cp], K[ij, cp] = R_c[i, p]·G_c[j].
-        R = np.stack([x, y], axis=1)[:, None] @ T[F]  # (m, corner, 2, 2): R[c, i, p]
-        K = R.transpose(0, 2, 1, 3)[:, :, None] * G.transpose(0, 2, 1)[:, None, :, :, None]  # (m, i, j, c, p)
-        r = modes @ K.reshape(len(F), 4, 6)  # (m, mode, 6)
-        hessians = (np.swapaxes(r, 1, 2) * (area[:, None] * eigen)[:, None, :]) @ r
-
-        g3 = g_u[:, :, 0, None] * x[:, None] + g_u[:, :, 1, None] * y[:, None]  # (m, corner, xyz)
-        # The projection plane turns with a + b + c; that adds the same vector to each corner.
-        e1 = S[F[:, 1]] - S[F[:, 0]]
-        e2 = S[F[:, 2]] - S[F[:, 0]]
-        turn = -(np.einsum("ij,ij->i", e1, normal)[:, None] * g3[:, 1]
-                 + np.einsum("ij,ij->i", e2, normal)[:, None] * g3[:, 2]) / m_norm[:, None]
-        g3 = g3 + turn[:, None, :]
-
-        return value, g3, hessians
+        # R_c[i, p] = frame_i · T_c[:, p]; so mode u vᵀ has r[c, p] = (R_cᵀ u)_p (G_c · v).
+        Tc = [Tt[:, :, self._corners[c, part]] for c in range(3)]  # (3 xyz, 2, k) per corner
+        Rx = [_dot(x, Tc[c]) for c in range(3)]  # (2, k): frame x · T_c[:, p]
+        Ry = [_dot(y, Tc[c]) for c in range(3)]
+        Ru1 = [Rx[c] * u1[0] + Ry[c] * u1[1] for c in range(3)]  # R_cᵀ u₁, (2, k)
+        Ru2 = [Rx[c] * u2[0] + Ry[c] * u2[1] for c in range(3)]
+        r = np.empty((4, 6, len(area)))  # the four modes' r vectors over (corner, p)
+        for c in range(3):
+            for p in range(2):
+                d1, d2 = Ru1[c][p] * Gv1[c], Ru2[c][p] * Gv2[c]
+                o21, o12 = Ru2[c][p] * Gv1[c], Ru1[c][p] * Gv2[c]
+                k = 2 * c + p
+                r[0, k] = cos * d1 + sin * d2
+                r[1, k] = cos * d2 - sin * d1
+                r[2, k] = (o21 - o12) / np.sqrt(2)  # twist
+                r[3, k] = (o21 + o12) / np.sqrt(2)  # flip
+        for i in range(6):
+            for j in range(i, 6):
+                hessians[i, j] = (weights[0] * r[0, i] * r[0, j] + weights[1] * r[1, i] * r[1, j]
+                                  + weights[2] * r[2, i] * r[2, j] + weights[3] * r[3, i] * r[3, j])
+                if j != i:
+                    hessians[j, i] = hessians[i, j]
+        return value

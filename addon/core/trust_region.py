@@ -75,7 +75,7 @@ class _TangentHessianPattern:
         self.indptr[0:-1:2] = 4 * block_indptr[:-1]
         self.indptr[1::2] = 4 * block_indptr[:-1] + 2 * np.diff(block_indptr)
         self.indptr[-1] = 4 * len(keys)
-        # The (m, 6, 6) Hessian entry (2a + p, 2b + q) of a triangle sits in its pair (a, b)'s block.
+        # The Hessian entry (2a + p, 2b + q) of a triangle sits in its pair (a, b)'s block.
         # position(pair, p, q) for every (m, 3, 2, 3, 2) entry, built in one array: on a large
         # mesh each fresh temporary of that size costs more in page faults than in arithmetic.
         pair_start = (start + within)[pair_slot].reshape(m, 3, 1, 3, 1)
@@ -84,14 +84,14 @@ class _TangentHessianPattern:
         slot[:, :, 0] = pair_start[:, :, 0]
         slot[:, :, 1] = pair_start[:, :, 0] + pair_width[:, :, 0]
         slot[..., 1] += 1
-        self.slot = slot.reshape(-1)
+        self.slot = slot.reshape(m, 36).T.ravel()  # the energy's (6, 6, m) layout
         diagonal_block = np.searchsorted(keys, np.arange(n) * (n + 1))
         self.diagonal = np.stack([position(diagonal_block, 0, 0), position(diagonal_block, 1, 1)], axis=1).ravel()
         self.size = 2 * n
         self.nnz = 4 * len(keys)
 
     def assemble(self, hessians, diagonal_extra):
-        """CSR matrix from per-triangle (m, 6, 6) blocks plus ``diagonal_extra`` (2n,)."""
+        """CSR matrix from per-triangle (6, 6, m) blocks plus ``diagonal_extra`` (2n,)."""
         data = np.bincount(self.slot, weights=hessians.ravel(), minlength=self.nnz)
         data[self.diagonal] += diagonal_extra
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))

@@ -39,7 +39,7 @@ def test_gradient_matches_finite_differences(beta):
             step[i, d] = h
             numeric[i, d] = (energy.value(S + step) - energy.value(S - step)) / (2 * h)
     assert np.allclose(gradient, numeric, atol=1e-6 * np.abs(gradient).max())
-    assert np.linalg.eigvalsh(hessians).min() > -1e-9 * np.abs(hessians).max()
+    assert np.linalg.eigvalsh(hessians.transpose(2, 0, 1)).min() > -1e-9 * np.abs(hessians).max()
 
 
 def test_unit_sphere_on_itself_is_near_the_minimum():
@@ -55,3 +55,36 @@ def test_flipped_triangle_has_infinite_energy():
     S = S.copy()
     S[0] = -S[0]
     assert energy.value(S) == np.inf
+
+
+@pytest.mark.parametrize("beta", [0.0, 8.0])
+def test_hessians_are_the_projected_second_derivative_through_the_frame_jacobian(beta):
+    """Each triangle's Hessian is ``area · Kᵀ ⌊d²ψ/dJ²⌋₊ K``: K the derivative of J in the corners'
+    tangent coordinates with the frame held fixed, ⌊·⌋₊ the 4 × 4 Hessian of ψ(J) (here by
+    finite differences, independent of the analytic eigensystem) with negative eigenvalues
+    clamped."""
+    V, F, S = jittered_sphere(seed=2, scale=0.05)
+    energy = SymmetricDirichlet(V * [1.0, 1.3, 0.8], F, area_weight=beta)
+    T = np.stack(tangent_bases(S), axis=2)
+    hessians = energy.derivatives(S, T)[2].transpose(2, 0, 1)
+    J, x, y, _ = energy._jacobians(np.ascontiguousarray(S.T), slice(None))
+    J = np.stack(J, axis=1)  # (m, 4) row-major
+
+    def psi_of(J):
+        s1, s2 = svd2(J)[1].T
+        return s1 ** 2 + s2 ** 2 + s1 ** -2 + s2 ** -2 + beta * (s1 * s2 + 1 / (s1 * s2) - 2)
+
+    h, eye = 1e-4, np.eye(4)
+    d2psi = np.empty((len(F), 4, 4))
+    for i in range(4):
+        for j in range(4):
+            d2psi[:, i, j] = (psi_of(J + h * (eye[i] + eye[j])) - psi_of(J + h * (eye[i] - eye[j]))
+                              - psi_of(J - h * (eye[i] - eye[j])) + psi_of(J - h * (eye[i] + eye[j]))) / (4 * h * h)
+    lam, Q = np.linalg.eigh(d2psi)
+    projected = Q @ (np.maximum(lam, 0)[:, :, None] * Q.transpose(0, 2, 1))
+    frames = np.stack([x.T, y.T], axis=1)  # (m, 2, 3)
+    R = frames[:, None] @ T[F]  # (m, corner, 2 frame axes, 2 tangent axes)
+    G = energy._G.transpose(2, 0, 1)  # (m, corner, 2)
+    K = np.einsum("tcip,tcj->tijcp", R, G).reshape(len(F), 4, 6)
+    expected = energy.area[:, None, None] * (K.transpose(0, 2, 1) @ projected @ K)
+    assert np.abs(hessians - expected).max() < 1e-5 * np.abs(expected).max()

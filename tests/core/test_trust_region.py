@@ -93,7 +93,7 @@ def test_hessian_pattern_assembles_the_summed_triangle_blocks():
     corners = (2 * F[:, :, None] + np.arange(2)).reshape(len(F), 6)  # scalar rows of each corner pair
     for t in range(len(F)):
         expected[np.ix_(corners[t], corners[t])] += blocks[t]
-    H = pattern.assemble(blocks, extra)
+    H = pattern.assemble(np.ascontiguousarray(blocks.transpose(1, 2, 0)), extra)  # the energy's (6, 6, m) layout
     assert H.has_sorted_indices
     assert np.allclose(H.toarray(), expected)
     # One entry per vertex pair that shares a triangle (itself and its neighbours), 2 × 2 each.
