@@ -12,7 +12,7 @@ isotropic energy, negative eigenvalues clamped; Smith, de Goes and Kim 2019).
 
 import numpy as np
 
-from .vector import cross, cross_columns
+from .vector import cross, cross_columns, dot_columns
 
 CHUNK = 8192  # triangles per pass of the derivatives: their temporaries stay cache-sized
 
@@ -66,11 +66,6 @@ def _svd2_parts(a, b, c, d):
     a1, a2 = np.arctan2(G, Fh), np.arctan2(H, E)
     Q, R = np.hypot(E, H), np.hypot(Fh, G)
     return (a2 + a1) / 2, Q + R, Q - R, (a1 - a2) / 2
-
-
-def _dot(a, b):
-    """Column-wise dot products of (3, k) arrays → (k,)."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def _psi(s1, s2, beta):
@@ -127,29 +122,29 @@ class SymmetricDirichlet:
         corners = self._corners[:, part]
         a, b, c = St[:, corners[0]], St[:, corners[1]], St[:, corners[2]]
         mean = a + b + c
-        mean_norm = np.sqrt(_dot(mean, mean))
+        mean_norm = np.sqrt(dot_columns(mean, mean))
         normal = mean / mean_norm
         e1, e2 = b - a, c - a
-        e1n, e2n = _dot(e1, normal), _dot(e2, normal)
+        e1n, e2n = dot_columns(e1, normal), dot_columns(e2, normal)
         x = e1 - e1n * normal
-        e1x = np.sqrt(_dot(x, x))  # e1 in the frame is (e1x, 0): x follows it, y is orthogonal
+        e1x = np.sqrt(dot_columns(x, x))  # e1 in the frame is (e1x, 0): x follows it, y is orthogonal
         x /= e1x
         y = cross_columns(normal, x)
-        e2x, e2y = _dot(e2, x), _dot(e2, y)
+        e2x, e2y = dot_columns(e2, x), dot_columns(e2, y)
         d0, d1, d2, d3 = self._Dm_inv[:, part]
         J = (e1x * d0 + e2x * d2, e1x * d1 + e2x * d3, e2y * d2, e2y * d3)
         return J, x, y, (e1n, e2n, mean_norm)
 
     def value(self, S):
         """Energy of positions ``S`` (n, 3); ``inf`` when a triangle is flipped or degenerate."""
-        if not self.feasible(S):
-            return np.inf
         St = np.ascontiguousarray(S.T)
         value = 0.0
         for start in range(0, len(self.F), CHUNK):  # chunks: no mesh-sized temporaries
             part = slice(start, start + CHUNK)
             _, s1, s2, _ = _svd2_parts(*self._jacobians(St, part)[0])
-            if np.any(s2 <= 0):
+            # det J has the sign of det(a, b, c) (the projected area is 3·det / (2|a + b + c|)), so
+            # this is the flip test; written so that NaN from a degenerate triangle fails it too.
+            if not np.all(s2 > 0):
                 return np.inf
             value += float(np.sum(self.area[part] * _psi(s1, s2, self.area_weight)))
         return value
@@ -234,8 +229,8 @@ class SymmetricDirichlet:
         # Tangent coordinates z_c of corner c move its frame coordinates by R_c z_c with
         # R_c[i, p] = frame_i · T_c[:, p]; so mode u vᵀ has r[c, p] = (R_cᵀ u)_p (G_c · v).
         Tc = [Tt[:, :, self._corners[c, part]] for c in range(3)]  # (3 xyz, 2, k) per corner
-        Rx = [_dot(x, Tc[c]) for c in range(3)]  # (2, k): frame x · T_c[:, p]
-        Ry = [_dot(y, Tc[c]) for c in range(3)]
+        Rx = [dot_columns(x, Tc[c]) for c in range(3)]  # (2, k): frame x · T_c[:, p]
+        Ry = [dot_columns(y, Tc[c]) for c in range(3)]
         Ru1 = [Rx[c] * u1[0] + Ry[c] * u1[1] for c in range(3)]  # R_cᵀ u₁, (2, k)
         Ru2 = [Rx[c] * u2[0] + Ry[c] * u2[1] for c in range(3)]
         r = np.empty((4, 6, len(area)))  # the four modes' r vectors over (corner, p)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .vector import cross
+from .vector import corner_columns, cross, cross_columns, dot_columns
 
 
 @dataclass
@@ -107,16 +107,14 @@ def first_flip(S, D, F):
     Normalizing the rows does not change the sign of ``det(a, b, c)``, so the flip times of
     the retracted path are the roots of a cubic in ``t`` per triangle.
     """
-    a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
-    da, db, dc = D[F[:, 0]], D[F[:, 1]], D[F[:, 2]]
-
-    def det(p, q, r):
-        return np.einsum("ij,ij->i", p, cross(q, r))
-
-    c0 = det(a, b, c)
-    c1 = det(da, b, c) + det(a, db, c) + det(a, b, dc)
-    c2 = det(a, db, dc) + det(da, b, dc) + det(da, db, c)
-    c3 = det(da, db, dc)
+    a, b, c = corner_columns(S, F)
+    da, db, dc = corner_columns(D, F)
+    bc, ca, ab = cross_columns(b, c), cross_columns(c, a), cross_columns(a, b)
+    dbdc, dcda, dadb = cross_columns(db, dc), cross_columns(dc, da), cross_columns(da, db)
+    c0 = dot_columns(a, bc)  # det(a + t·da, b + t·db, c + t·dc) = c0 + c1 t + c2 t² + c3 t³
+    c1 = dot_columns(da, bc) + dot_columns(db, ca) + dot_columns(dc, ab)
+    c2 = dot_columns(a, dbdc) + dot_columns(b, dcda) + dot_columns(c, dadb)
+    c3 = dot_columns(da, dbdc)
     # A triangle with c0 > |c1| + |c2| + |c3| cannot reach zero for t in [0, 1].
     risky = np.flatnonzero(c0 <= np.abs(c1) + np.abs(c2) + np.abs(c3))
     if len(risky) == 0:

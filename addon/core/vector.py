@@ -1,6 +1,21 @@
-"""Row-wise vector helpers for (m, 3) arrays, faster than their numpy counterparts."""
+"""Vector helpers for (m, 3) rows and (3, k) columns, faster than their numpy counterparts.
+
+Column form (component first, each component a contiguous (k,) row) is what per-triangle
+arithmetic wants: numpy works on strided (m, 3) columns several times slower per element.
+"""
 
 import numpy as np
+
+
+def corner_columns(P, F):
+    """The corners of the triangles ``F`` (m, 3) on the points ``P`` (n, 3), as three (3, m) arrays."""
+    Pt = np.ascontiguousarray(P.T)
+    return Pt[:, F[:, 0]], Pt[:, F[:, 1]], Pt[:, F[:, 2]]
+
+
+def dot_columns(a, b):
+    """Dot products of the columns of (3, k) arrays → (k,)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def cross_columns(a, b):

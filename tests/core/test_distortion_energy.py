@@ -55,6 +55,10 @@ def test_flipped_triangle_has_infinite_energy():
     S = S.copy()
     S[0] = -S[0]
     assert energy.value(S) == np.inf
+    # A zero-length edge gives NaN frames; that is refused too, not returned as a NaN energy.
+    triangle = SymmetricDirichlet(np.eye(3), np.array([[0, 1, 2]]))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        assert triangle.value(np.array([[1.0, 0, 0], [1.0, 0, 0], [0, 1.0, 0]])) == np.inf
 
 
 @pytest.mark.parametrize("beta", [0.0, 8.0])
