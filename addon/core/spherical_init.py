@@ -132,16 +132,9 @@ class _FaceRegions:
         self.F = F
         table = edge_table(F)
         self.edges = table.edges
-        # The two faces of each edge, and the corners (3f + k) its half-edges start at.
-        half = np.argsort(table.face_edge.ravel(), kind="stable").reshape(-1, 2)
-        self.edge_faces = half // 3
-        start_a, start_b = half[:, 0], half[:, 1]
-        end_a = 3 * (start_a // 3) + (start_a % 3 + 1) % 3
-        end_b = 3 * (start_b // 3) + (start_b % 3 + 1) % 3
-        # Corners of one vertex across an edge: the start of one half-edge is the end of its twin.
-        same = F.ravel()[start_a] == F.ravel()[start_b]
-        self.corner_links = np.stack([np.stack([start_a, np.where(same, start_b, end_b)], axis=1),
-                                      np.stack([end_a, np.where(same, end_b, start_b)], axis=1)], axis=1)
+        # The two faces of each edge (its two half-edges, corners 3f + k, sorted by edge).
+        self.edge_faces = np.argsort(table.face_edge.ravel(), kind="stable").reshape(-1, 2) // 3
+        self.n = int(F.max()) + 1
 
     def interior(self, faces):
         """Edges (e,) with both faces in the subset."""
@@ -166,22 +159,20 @@ class _FaceRegions:
         return keep
 
     def pinched(self, faces):
-        """Vertices where the subset's faces form more than one fan (joined at the vertex only)."""
-        from scipy.sparse.csgraph import connected_components
+        """Vertices where the subset's faces form more than one fan (joined at the vertex only).
 
-        n_corners = 3 * len(self.F)
-        links = self.corner_links[self.interior(faces)].reshape(-1, 2)
-        A = sp.coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(n_corners, n_corners))
-        _, corner_fan = connected_components(A, directed=False)
-        used = np.repeat(faces, 3)
-        corner_vertex = self.F.ravel()
-        pairs = np.unique(corner_vertex[used] * n_corners + corner_fan[used])
-        return np.bincount(pairs // n_corners, minlength=int(self.F.max()) + 1) > 1
+        Around a vertex the faces of a closed manifold form one cycle; the subset's faces there
+        form arcs, and each arc of k faces has k − 1 interior edges at the vertex (a whole
+        cycle: k faces, k edges). So faces − interior edges counts the open fans.
+        """
+        face_count = np.bincount(self.F[faces].ravel(), minlength=self.n)
+        edge_count = np.bincount(self.edges[self.interior(faces)].ravel(), minlength=self.n)
+        return face_count - edge_count > 1
 
     def spanning(self, faces):
         """Faces of the subset with an interior edge joining two of its boundary vertices (a
         chord): on the sphere such a triangle would wrap the wrong way round."""
-        on_loop = np.zeros(int(self.F.max()) + 1, dtype=bool)
+        on_loop = np.zeros(self.n, dtype=bool)
         on_loop[self.edges[self.boundary(faces)].ravel()] = True
         chords = self.interior(faces) & on_loop[self.edges[:, 0]] & on_loop[self.edges[:, 1]]
         spans = np.zeros(len(faces), dtype=bool)
