@@ -274,20 +274,43 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
     return S, InitReport(pin=pin, reweightings=done, log_area_spread=spread, flips=_flips(S, F))
 
 
+HEIGHTS = (np.log(1e-5), np.log(np.pi / 2 - 1e-3))  # range of the log polar angle of the pinned loop
+
+
+def _best_height(spread_at, previous=None, near=0.75):
+    """The log polar angle in :data:`HEIGHTS` minimizing ``spread_at`` (to 0.01).
+
+    A re-solve moves the best height a little, so with a ``previous`` one the search runs
+    within ``near`` of it first (the armadillo's six lifts: 51 → 41 spread evaluations, the
+    horse's seven: 101 → 71), and over the whole range when the best lies on that window's edge.
+    """
+    def search(low, high):
+        return minimize_scalar(spread_at, bounds=(low, high), method="bounded", options={"xatol": 1e-2}).x
+
+    if previous is None:
+        return search(*HEIGHTS)
+    low, high = max(HEIGHTS[0], previous - near), min(HEIGHTS[1], previous + near)
+    t = search(low, high)
+    if (t - low < 0.02 and low > HEIGHTS[0]) or (high - t < 0.02 and high < HEIGHTS[1]):
+        t = search(*HEIGHTS)
+    return t
+
+
 def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):
     """Solve, lift, and re-solve with area-ratio weights; the best bijective map found.
 
     Returns ``(S, spread, re-solves done)``; ``S`` has flips only when no bijective map was
     found (with ``give_up_on_flips``, as soon as the plain map flips).
     """
+    height = [None]  # the last lift's best height
+
     def lift(X):
         """Best height of the pinned loop on the sphere (a Möbius dilation of the bulk)."""
         def spread_at(t):
             return _log_area_spread(lift_to_sphere(X, solver.cap, np.exp(t)), F, share)[0]
 
-        result = minimize_scalar(spread_at, bounds=(np.log(1e-5), np.log(np.pi / 2 - 1e-3)), method="bounded",
-                                 options={"xatol": 1e-2})
-        S = lift_to_sphere(X, solver.cap, np.exp(result.x))
+        height[0] = _best_height(spread_at, height[0])
+        S = lift_to_sphere(X, solver.cap, np.exp(height[0]))
         return S, *_log_area_spread(S, F, share)
 
     weights = np.ones(len(solver.table.edges))

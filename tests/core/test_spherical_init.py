@@ -1,6 +1,6 @@
 import numpy as np
 
-from addon.core.spherical_init import _FaceRegions
+from addon.core.spherical_init import HEIGHTS, _FaceRegions, _best_height
 from addon.core.topology import vertex_fan_counts
 from tests import shapes
 
@@ -36,3 +36,24 @@ def test_spanning_faces_are_the_ones_with_a_chord():
     pair = np.zeros(len(F), dtype=bool)
     pair[[first, neighbour]] = True  # all four corners are on its boundary: the spoke is a chord
     assert np.array_equal(regions.spanning(pair), pair)
+
+
+def test_best_height_searches_near_the_previous_one_and_falls_back_to_the_whole_range():
+    calls = []
+
+    def spread_at(t):
+        calls.append(t)
+        return (t - 0.2) ** 2
+
+    assert abs(_best_height(spread_at) - 0.2) < 0.01
+    whole = len(calls)
+    calls.clear()
+    assert abs(_best_height(spread_at, previous=0.0) - 0.2) < 0.01  # inside the window
+    assert len(calls) < whole
+    calls.clear()
+    assert abs(_best_height(spread_at, previous=-5.0) - 0.2) < 0.01  # far outside it
+    assert max(calls) > -5.0 + 0.75  # the fallback searched beyond the window
+    # A best height at the end of the whole range is not mistaken for a window edge.
+    calls.clear()
+    assert abs(_best_height(lambda t: calls.append(t) or -t, previous=HEIGHTS[1] - 0.1) - HEIGHTS[1]) < 0.02
+    assert min(calls) > HEIGHTS[1] - 1.0
