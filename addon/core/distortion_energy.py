@@ -70,8 +70,8 @@ def _svd2_parts(a, b, c, d):
 
 def _psi(s1, s2, beta):
     """Per-unit-area energy of singular values ``s1, s2``: symmetric Dirichlet + β·area term."""
-    det = s1 * s2
-    return s1 ** 2 + s2 ** 2 + s1 ** -2 + s2 ** -2 + beta * (det + 1 / det - 2)
+    i1, i2 = 1 / s1, 1 / s2
+    return s1 * s1 + s2 * s2 + i1 * i1 + i2 * i2 + beta * (s1 * s2 + i1 * i2 - 2)
 
 
 class SymmetricDirichlet:
@@ -175,7 +175,7 @@ class SymmetricDirichlet:
         if hessians is None:
             hessians = np.empty((6, 6, m))
         St = np.ascontiguousarray(S.T)
-        Tt = np.ascontiguousarray(T.transpose(1, 2, 0))  # (3 xyz, 2, n)
+        Tt = np.ascontiguousarray(T.transpose(2, 1, 0))  # (2 tangents, 3 xyz, n)
         value = 0.0
         for start in range(0, m, CHUNK):
             part = slice(start, start + CHUNK)
@@ -194,8 +194,10 @@ class SymmetricDirichlet:
         phi, s1, s2, psi = _svd2_parts(*J)
         det = s1 * s2
         value = float(np.sum(area * _psi(s1, s2, beta)))
-        psi1 = 2 * s1 - 2 * s1 ** -3 + beta * (s2 - 1 / (s1 * det))
-        psi2 = 2 * s2 - 2 * s2 ** -3 + beta * (s1 - 1 / (s2 * det))
+        i1, i2 = 1 / s1, 1 / s2  # reciprocal powers: numpy's x ** -k is ~3× slower than products
+        i1_3, i2_3, idet = i1 * i1 * i1, i2 * i2 * i2, i1 * i2
+        psi1 = 2 * s1 - 2 * i1_3 + beta * (s2 - i1 * idet)
+        psi2 = 2 * s2 - 2 * i2_3 + beta * (s1 - i2 * idet)
         u1 = (np.cos(phi), np.sin(phi))
         u2 = (-u1[1], u1[0])
         v1 = (np.cos(psi), np.sin(psi))
@@ -216,37 +218,31 @@ class SymmetricDirichlet:
         corner_gradients += turn[:, None]
 
         # Eigensystem of d²ψ/dJ²: two scaling modes, twist, flip; negatives clamped to 0.
-        lam_twist = 2 - 2 * (s1 ** -3 + s2 ** -3) / (s1 + s2) + beta * (1 - det ** -2)
-        lam_flip = 2 + 2 * (s1 * s1 + s1 * s2 + s2 * s2) / det ** 3 + beta * (det ** -2 - 1)
-        h11 = 2 + 6 * s1 ** -4 + 2 * beta / (s1 ** 2 * det)
-        h22 = 2 + 6 * s2 ** -4 + 2 * beta / (s2 ** 2 * det)
-        h12 = beta * (1 + det ** -2)
+        idet_2 = idet * idet
+        lam_twist = 2 - 2 * (i1_3 + i2_3) / (s1 + s2) + beta * (1 - idet_2)
+        lam_flip = 2 + 2 * (s1 * s1 + s1 * s2 + s2 * s2) * idet_2 * idet + beta * (idet_2 - 1)
+        h11 = 2 + 6 * i1_3 * i1 + 2 * beta * i1 * i1 * idet
+        h22 = 2 + 6 * i2_3 * i2 + 2 * beta * i2 * i2 * idet
+        h12 = beta * (1 + idet_2)
         mean, half_gap = (h11 + h22) / 2, np.hypot((h11 - h22) / 2, h12)
         angle = 0.5 * np.arctan2(2 * h12, h11 - h22)
         cos, sin = np.cos(angle), np.sin(angle)
-        weights = [area * np.maximum(lam, 0.0) for lam in (mean + half_gap, mean - half_gap, lam_twist, lam_flip)]
+        weights = area * np.maximum(np.array([mean + half_gap, mean - half_gap, lam_twist, lam_flip]), 0.0)
 
         # Tangent coordinates z_c of corner c move its frame coordinates by R_c z_c with
         # R_c[i, p] = frame_i · T_c[:, p]; so mode u vᵀ has r[c, p] = (R_cᵀ u)_p (G_c · v).
-        Tc = [Tt[:, :, self._corners[c, part]] for c in range(3)]  # (3 xyz, 2, k) per corner
-        Rx = [dot_columns(x, Tc[c]) for c in range(3)]  # (2, k): frame x · T_c[:, p]
-        Ry = [dot_columns(y, Tc[c]) for c in range(3)]
-        Ru1 = [Rx[c] * u1[0] + Ry[c] * u1[1] for c in range(3)]  # R_cᵀ u₁, (2, k)
-        Ru2 = [Rx[c] * u2[0] + Ry[c] * u2[1] for c in range(3)]
         r = np.empty((4, 6, len(area)))  # the four modes' r vectors over (corner, p)
         for c in range(3):
+            Tc = Tt[:, :, self._corners[c, part]]  # (2 tangents, 3 xyz, k)
             for p in range(2):
-                d1, d2 = Ru1[c][p] * Gv1[c], Ru2[c][p] * Gv2[c]
-                o21, o12 = Ru2[c][p] * Gv1[c], Ru1[c][p] * Gv2[c]
+                Rx, Ry = dot_columns(x, Tc[p]), dot_columns(y, Tc[p])  # R_c[:, p]
+                Ru1, Ru2 = Rx * u1[0] + Ry * u1[1], Rx * u2[0] + Ry * u2[1]  # (R_cᵀ u)_p
+                d1, d2 = Ru1 * Gv1[c], Ru2 * Gv2[c]
+                o21, o12 = Ru2 * Gv1[c], Ru1 * Gv2[c]
                 k = 2 * c + p
                 r[0, k] = cos * d1 + sin * d2
                 r[1, k] = cos * d2 - sin * d1
-                r[2, k] = (o21 - o12) / np.sqrt(2)  # twist
-                r[3, k] = (o21 + o12) / np.sqrt(2)  # flip
-        for i in range(6):
-            for j in range(i, 6):
-                hessians[i, j] = (weights[0] * r[0, i] * r[0, j] + weights[1] * r[1, i] * r[1, j]
-                                  + weights[2] * r[2, i] * r[2, j] + weights[3] * r[3, i] * r[3, j])
-                if j != i:
-                    hessians[j, i] = hessians[i, j]
+                r[2, k] = (o21 - o12) * np.sqrt(0.5)  # twist
+                r[3, k] = (o21 + o12) * np.sqrt(0.5)  # flip
+        np.einsum("qik,qjk->ijk", weights[:, None] * r, r, out=hessians)
         return value
