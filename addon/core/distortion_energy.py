@@ -17,19 +17,13 @@ from .vector import cross, cross_columns, dot_columns
 CHUNK = 8192  # triangles per pass of the derivatives: their temporaries stay cache-sized
 
 
-def _frames(P, F, normal=None):
-    """Orthonormal frames ``x, y`` (m, 3) of planes through the triangles ``P[F]``.
-
-    The plane is the triangle's own plane, or the plane orthogonal to the unit ``normal``
-    (m, 3) when given; ``x`` follows the first edge.
-    """
+def _frames(P, F):
+    """Orthonormal frames ``x, y`` (m, 3) of the planes of the triangles ``P[F]``; ``x`` follows
+    the first edge."""
     e1 = P[F[:, 1]] - P[F[:, 0]]
-    if normal is None:
-        normal = cross(e1, P[F[:, 2]] - P[F[:, 0]])
-        normal = normal / np.linalg.norm(normal, axis=1, keepdims=True)
-    x = e1 - np.einsum("ij,ij->i", e1, normal)[:, None] * normal
-    x /= np.linalg.norm(x, axis=1, keepdims=True)
-    return x, cross(normal, x)
+    normal = cross(e1, P[F[:, 2]] - P[F[:, 0]])
+    x = e1 / np.linalg.norm(e1, axis=1, keepdims=True)
+    return x, cross(normal / np.linalg.norm(normal, axis=1, keepdims=True), x)
 
 
 def _edge_matrices(P, F, x, y):
@@ -45,23 +39,17 @@ def _inverse(A):
     return np.stack([A[:, 3], -A[:, 1], -A[:, 2], A[:, 0]], axis=1) / det[:, None]
 
 
-def svd2(J):
-    """Signed SVD of 2×2 matrices ``J = R(φ) diag(σ₁, σ₂) R(ψ)ᵀ`` with rotations ``R``.
+def svd2(a, b, c, d):
+    """Signed SVD of 2×2 matrices ``[[a, b], [c, d]] = R(φ) diag(σ₁, σ₂) R(ψ)ᵀ`` with rotations ``R``.
 
     Parameters
     ----------
-    J : (m, 4) float, row-major flattened
+    a, b, c, d : (m,) float, the entries row by row
 
     Returns
     -------
-    phi : (m,), sigma : (m, 2) with ``σ₁ ≥ |σ₂|`` (``σ₂ < 0`` when det J < 0), psi : (m,)
+    phi, s1, s2, psi : (m,) with ``σ₁ ≥ |σ₂|`` (``σ₂ < 0`` when the determinant is negative)
     """
-    phi, s1, s2, psi = _svd2_parts(*J.T)
-    return phi, np.stack([s1, s2], axis=1), psi
-
-
-def _svd2_parts(a, b, c, d):
-    """:func:`svd2` of the matrices ``[[a, b], [c, d]]`` given as four (m,) arrays: φ, σ₁, σ₂, ψ."""
     E, Fh, G, H = (a + d) / 2, (a - d) / 2, (c + b) / 2, (c - b) / 2
     a1, a2 = np.arctan2(G, Fh), np.arctan2(H, E)
     Q, R = np.hypot(E, H), np.hypot(Fh, G)
@@ -104,11 +92,6 @@ class SymmetricDirichlet:
         self._corners = np.ascontiguousarray(self.F.T)  # (3, m)
         self._corner_gradients = None  # (3 xyz, 3 corners, m) scratch of derivatives(), allocated once
 
-    def feasible(self, S):
-        """True when every spherical triangle is positively oriented (det(a, b, c) > 0)."""
-        a, b, c = S[self.F[:, 0]], S[self.F[:, 1]], S[self.F[:, 2]]
-        return bool(np.all(np.einsum("ij,ij->i", a, cross(b, c)) > 0))
-
     def _jacobians(self, St, part):
         """Jacobians of the map onto the sphere triangles ``part``, seen along their mean directions.
 
@@ -141,7 +124,7 @@ class SymmetricDirichlet:
         value = 0.0
         for start in range(0, len(self.F), CHUNK):  # chunks: no mesh-sized temporaries
             part = slice(start, start + CHUNK)
-            _, s1, s2, _ = _svd2_parts(*self._jacobians(St, part)[0])
+            _, s1, s2, _ = svd2(*self._jacobians(St, part)[0])
             # det J has the sign of det(a, b, c) (the projected area is 3·det / (2|a + b + c|)), so
             # this is the flip test; written so that NaN from a degenerate triangle fails it too.
             if not np.all(s2 > 0):
@@ -191,8 +174,7 @@ class SymmetricDirichlet:
         PSD Hessians (6, 6, k)."""
         G, area, beta = self._G[:, :, part], self.area[part], self.area_weight
         J, x, y, (e1n, e2n, mean_norm) = self._jacobians(St, part)
-        phi, s1, s2, psi = _svd2_parts(*J)
-        det = s1 * s2
+        phi, s1, s2, psi = svd2(*J)
         value = float(np.sum(area * _psi(s1, s2, beta)))
         i1, i2 = 1 / s1, 1 / s2  # reciprocal powers: numpy's x ** -k is ~3× slower than products
         i1_3, i2_3, idet = i1 * i1 * i1, i2 * i2 * i2, i1 * i2

@@ -14,7 +14,8 @@ def jittered_sphere(seed=0, scale=0.02):
 
 def test_svd2_reconstructs_signed():
     J = np.random.default_rng(1).normal(size=(50, 4))
-    phi, sigma, psi = svd2(J)
+    phi, s1, s2, psi = svd2(*J.T)
+    sigma = np.stack([s1, s2], axis=1)
 
     def rotation(t):
         return np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
@@ -75,7 +76,7 @@ def test_hessians_are_the_projected_second_derivative_through_the_frame_jacobian
     J = np.stack(J, axis=1)  # (m, 4) row-major
 
     def psi_of(J):
-        s1, s2 = svd2(J)[1].T
+        s1, s2 = svd2(*J.T)[1:3]
         return s1 ** 2 + s2 ** 2 + s1 ** -2 + s2 ** -2 + beta * (s1 * s2 + 1 / (s1 * s2) - 2)
 
     h, eye = 1e-4, np.eye(4)

@@ -1,6 +1,7 @@
 import numpy as np
 
 from addon.core.distortion_energy import SymmetricDirichlet
+from addon.core.sphere_quality import map_quality
 import scipy.sparse as sp
 
 from addon.core.trust_region import (VertexBlockPreconditioner, _TangentHessianPattern, first_flip, minimize_on_spheres,
@@ -78,7 +79,7 @@ def test_minimize_reduces_energy_and_keeps_every_triangle_positive():
     energy = SymmetricDirichlet(target, F, area_weight=8.0)
     S, report = minimize_on_spheres(energy, V, max_iterations=30)
     assert report.energy < 0.9 * report.energy_start
-    assert energy.feasible(S)
+    assert map_quality(target, F, S)["flips"] == 0
     assert np.allclose(np.linalg.norm(S, axis=1), 1.0)
     assert all(np.diff(report.energy_history) <= 1e-9)
 
