@@ -274,6 +274,11 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
     return S, InitReport(pin=pin, reweightings=done, log_area_spread=spread, flips=_flips(S, F))
 
 
+# Σ share·log²(area ratio) below which re-solving stops: areas are within about 1.6× of the
+# mesh's on average, and the optimizer evens out the rest faster than another factorization
+# costs (a 100k-face bumpy sphere: 13.6 → 8.9 s to a lower final energy, 0.17 after one solve;
+# every shared mesh with extremities stays far above it until its last re-solve).
+GOOD_SPREAD = 0.25
 HEIGHTS = (np.log(1e-5), np.log(np.pi / 2 - 1e-3))  # range of the log polar angle of the pinned loop
 
 
@@ -297,7 +302,8 @@ def _best_height(spread_at, previous=None, near=0.75):
 
 
 def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):
-    """Solve, lift, and re-solve with area-ratio weights; the best bijective map found.
+    """Solve, lift, and re-solve with area-ratio weights (at most ``reweightings`` times, and no
+    more once a bijective map's spread is below ``GOOD_SPREAD``); the best bijective map found.
 
     Returns ``(S, spread, re-solves done)``; ``S`` has flips only when no bijective map was
     found (with ``give_up_on_flips``, as soon as the plain map flips).
@@ -321,7 +327,9 @@ def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):
     step = gamma
     face_edges = solver.table.face_edge.ravel()
     edge_faces = np.bincount(face_edges, minlength=len(weights))
-    for _ in range(reweightings):
+    done = 0
+    while done < reweightings and (best is None or best[1] >= GOOD_SPREAD):
+        done += 1
         edge_log_ratio = np.bincount(face_edges, weights=np.repeat(log_ratio, 3), minlength=len(weights)) / edge_faces
         trial_weights = weights * np.exp(step * np.clip(edge_log_ratio, -20.0, 20.0))
         trial_weights /= np.exp(np.mean(np.log(trial_weights)))
@@ -335,7 +343,7 @@ def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):
             step *= 0.5
     if best is not None:
         S, spread = best
-    return S, spread, reweightings
+    return S, spread, done
 
 
 def _flips(S, F):

@@ -1,6 +1,6 @@
 import numpy as np
 
-from addon.core.spherical_init import HEIGHTS, _FaceRegions, _best_height
+from addon.core.spherical_init import GOOD_SPREAD, HEIGHTS, _FaceRegions, _best_height, initial_embedding
 from addon.core.topology import vertex_fan_counts
 from tests import shapes
 
@@ -57,3 +57,15 @@ def test_best_height_searches_near_the_previous_one_and_falls_back_to_the_whole_
     calls.clear()
     assert abs(_best_height(lambda t: calls.append(t) or -t, previous=HEIGHTS[1] - 0.1) - HEIGHTS[1]) < 0.02
     assert min(calls) > HEIGHTS[1] - 1.0
+
+
+def test_re_solving_stops_once_the_map_is_good_and_not_before():
+    V, F = shapes.icosphere(3)
+    round_map = initial_embedding(V * [1.0, 1.0, 3.0], F, reweightings=5)[1]
+    assert round_map.reweightings == 0 and round_map.flips == 0
+    assert round_map.log_area_spread < GOOD_SPREAD
+    spiky = V * (1 + 2.0 * (np.abs(V[:, [0]]) > 0.8))  # two long bulges: the plain map squeezes them
+    plain, resolved = (initial_embedding(spiky, F, reweightings=k)[1] for k in (0, 5))
+    assert plain.log_area_spread > GOOD_SPREAD
+    assert resolved.reweightings == 5 and resolved.flips == 0
+    assert resolved.log_area_spread < plain.log_area_spread
