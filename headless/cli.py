@@ -53,7 +53,13 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     from . import scene
+    from addon.core.threads import thread_count
 
+    try:
+        thread_count()
+    except ValueError as bad_setting:
+        print(f"octawave {args.command}: refused: {bad_setting}", file=sys.stderr)
+        return EXIT_REFUSED
     scene.ensure_addon()
     try:
         report = args.run(args)

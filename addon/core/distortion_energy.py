@@ -12,9 +12,8 @@ isotropic energy, negative eigenvalues clamped; Smith, de Goes and Kim 2019).
 
 import numpy as np
 
+from .threads import chunks, thread_map
 from .vector import cross, cross_columns, dot_columns
-
-CHUNK = 8192  # triangles per pass of the derivatives: their temporaries stay cache-sized
 
 
 def _frames(P, F):
@@ -121,16 +120,16 @@ class SymmetricDirichlet:
     def value(self, S):
         """Energy of positions ``S`` (n, 3); ``inf`` when a triangle is flipped or degenerate."""
         St = np.ascontiguousarray(S.T)
-        value = 0.0
-        for start in range(0, len(self.F), CHUNK):  # chunks: no mesh-sized temporaries
-            part = slice(start, start + CHUNK)
+
+        def chunk_value(part):
             _, s1, s2, _ = svd2(*self._jacobians(St, part)[0])
             # det J has the sign of det(a, b, c) (the projected area is 3·det / (2|a + b + c|)), so
             # this is the flip test; written so that NaN from a degenerate triangle fails it too.
             if not np.all(s2 > 0):
                 return np.inf
-            value += float(np.sum(self.area[part] * _psi(s1, s2, self.area_weight)))
-        return value
+            return float(np.sum(self.area[part] * _psi(s1, s2, self.area_weight)))
+
+        return sum(thread_map(chunk_value, chunks(len(self.F))), 0.0)
 
     def derivatives(self, S, T, hessians=None):
         """Energy, gradient and per-triangle PSD Hessians in the vertices' tangent coordinates.
@@ -159,10 +158,8 @@ class SymmetricDirichlet:
             hessians = np.empty((6, 6, m))
         St = np.ascontiguousarray(S.T)
         Tt = np.ascontiguousarray(T.transpose(2, 1, 0))  # (2 tangents, 3 xyz, n)
-        value = 0.0
-        for start in range(0, m, CHUNK):
-            part = slice(start, start + CHUNK)
-            value += self._triangle_derivatives(St, Tt, part, self._corner_gradients[:, :, part], hessians[:, :, part])
+        value = sum(thread_map(lambda part: self._triangle_derivatives(
+            St, Tt, part, self._corner_gradients[:, :, part], hessians[:, :, part]), chunks(len(self.F))), 0.0)
         gradient = np.empty((self.n, 3))
         for d in range(3):
             gradient[:, d] = np.bincount(self._corners.ravel(), weights=self._corner_gradients[d].ravel(),

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from .threads import chunks, thread_map
 from .vector import corner_columns, cross, cross_columns, dot_columns
 
 
@@ -107,20 +108,25 @@ def first_flip(S, D, F):
     Normalizing the rows does not change the sign of ``det(a, b, c)``, so the flip times of
     the retracted path are the roots of a cubic in ``t`` per triangle.
     """
-    a, b, c = corner_columns(S, F)
-    da, db, dc = corner_columns(D, F)
-    bc, ca, ab = cross_columns(b, c), cross_columns(c, a), cross_columns(a, b)
-    dbdc, dcda, dadb = cross_columns(db, dc), cross_columns(dc, da), cross_columns(da, db)
-    c0 = dot_columns(a, bc)  # det(a + t·da, b + t·db, c + t·dc) = c0 + c1 t + c2 t² + c3 t³
-    c1 = dot_columns(da, bc) + dot_columns(db, ca) + dot_columns(dc, ab)
-    c2 = dot_columns(a, dbdc) + dot_columns(b, dcda) + dot_columns(c, dadb)
-    c3 = dot_columns(da, dbdc)
-    # A triangle with c0 > |c1| + |c2| + |c3| cannot reach zero for t in [0, 1].
-    risky = np.flatnonzero(c0 <= np.abs(c1) + np.abs(c2) + np.abs(c3))
-    if len(risky) == 0:
-        return np.inf
-    coefficients = np.stack([c3[risky], c2[risky], c1[risky], c0[risky]], axis=1)
-    return float(np.min(smallest_positive_roots(coefficients), initial=np.inf))
+    St, Dt, corners = (np.ascontiguousarray(A.T) for A in (S, D, F))
+
+    def chunk_flip(part):
+        a, b, c = corner_columns(St, corners[:, part])
+        da, db, dc = corner_columns(Dt, corners[:, part])
+        bc, ca, ab = cross_columns(b, c), cross_columns(c, a), cross_columns(a, b)
+        dbdc, dcda, dadb = cross_columns(db, dc), cross_columns(dc, da), cross_columns(da, db)
+        c0 = dot_columns(a, bc)  # det(a + t·da, b + t·db, c + t·dc) = c0 + c1 t + c2 t² + c3 t³
+        c1 = dot_columns(da, bc) + dot_columns(db, ca) + dot_columns(dc, ab)
+        c2 = dot_columns(a, dbdc) + dot_columns(b, dcda) + dot_columns(c, dadb)
+        c3 = dot_columns(da, dbdc)
+        # A triangle with c0 > |c1| + |c2| + |c3| cannot reach zero for t in [0, 1].
+        risky = np.flatnonzero(c0 <= np.abs(c1) + np.abs(c2) + np.abs(c3))
+        if len(risky) == 0:
+            return np.inf
+        coefficients = np.stack([c3[risky], c2[risky], c1[risky], c0[risky]], axis=1)
+        return float(np.min(smallest_positive_roots(coefficients), initial=np.inf))
+
+    return min(thread_map(chunk_flip, chunks(len(F))), default=np.inf)
 
 
 def smallest_positive_roots(coefficients):

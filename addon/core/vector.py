@@ -7,10 +7,10 @@ arithmetic wants: numpy works on strided (m, 3) columns several times slower per
 import numpy as np
 
 
-def corner_columns(P, F):
-    """The corners of the triangles ``F`` (m, 3) on the points ``P`` (n, 3), as three (3, m) arrays."""
-    Pt = np.ascontiguousarray(P.T)
-    return Pt[:, F[:, 0]], Pt[:, F[:, 1]], Pt[:, F[:, 2]]
+def corner_columns(Pt, corners):
+    """The corners of triangles as three (3, m) arrays, from transposed points ``Pt`` (3, n) and
+    transposed triangles ``corners`` (3, m)."""
+    return Pt[:, corners[0]], Pt[:, corners[1]], Pt[:, corners[2]]
 
 
 def dot_columns(a, b):

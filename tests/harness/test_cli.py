@@ -12,11 +12,12 @@ from tests.conftest import GOOD_MESHES, REPO
 pytest.importorskip("bpy")
 
 
-def harness(*args, timeout=600):
+def harness(*args, timeout=600, env=None):
     """The harness in a new process: ``python -m headless`` (bpy module) or ``blender -b … run.py``."""
     from headless.launch import harness_command
 
-    return subprocess.run([*harness_command(), *args], cwd=REPO, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([*harness_command(), *args], cwd=REPO, capture_output=True, text=True, timeout=timeout,
+                          env=None if env is None else {**os.environ, **env})
 
 
 def test_help_on_every_command():
@@ -26,6 +27,14 @@ def test_help_on_every_command():
                     "render-figures"):
         result = harness(command, "--help")
         assert result.returncode == 0 and "--report" in result.stdout, command
+
+
+def test_a_bad_thread_count_is_refused_in_one_line(data, tmp_path):
+    out = tmp_path / "sphere.obj"
+    result = harness("parameterize", data("meshes", "bunny.obj"), "--out", str(out), env={"OCTAWAVE_THREADS": "two"})
+    assert result.returncode == 2 and not out.exists()
+    assert result.stderr.strip() == ("octawave parameterize: refused: OCTAWAVE_THREADS must be a positive integer, "
+                                     "not 'two'")
 
 
 @pytest.mark.parametrize("name", GOOD_MESHES)

@@ -1,0 +1,40 @@
+import numpy as np
+import pytest
+
+from addon.core.distortion_energy import SymmetricDirichlet
+from addon.core.threads import CHUNK, chunks, thread_count, thread_map
+from addon.core.trust_region import first_flip, tangent_bases
+from tests import shapes
+
+
+def test_thread_map_keeps_the_order(monkeypatch):
+    monkeypatch.setenv("OCTAWAVE_THREADS", "3")
+    assert thread_map(lambda k: k * k, range(50)) == [k * k for k in range(50)]
+    assert chunks(10, 4) == [slice(0, 4), slice(4, 8), slice(8, 12)]
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "many", "1.5"])
+def test_a_bad_thread_count_is_refused_by_name(monkeypatch, value):
+    monkeypatch.setenv("OCTAWAVE_THREADS", value)
+    with pytest.raises(ValueError, match="OCTAWAVE_THREADS must be a positive integer"):
+        thread_count()
+
+
+def test_threads_give_bit_identical_energy_derivatives_and_flip_times(monkeypatch):
+    V, F = shapes.icosphere(5)  # 20,480 triangles: three chunks
+    assert len(F) > 2 * CHUNK
+    rng = np.random.default_rng(4)
+    S = V + rng.normal(scale=2e-3, size=V.shape)
+    S /= np.linalg.norm(S, axis=1, keepdims=True)
+    D = rng.normal(scale=3e-2, size=V.shape)
+    energy = SymmetricDirichlet(V * [1.0, 1.5, 0.7], F, area_weight=8.0)
+    T = np.stack(tangent_bases(S), axis=2)
+    results = []
+    for threads in ("1", "2", "3"):
+        monkeypatch.setenv("OCTAWAVE_THREADS", threads)
+        value, gradient, hessians = energy.derivatives(S, T)
+        results.append((value, gradient.copy(), hessians.copy(), energy.value(S), first_flip(S, D, F)))
+    assert np.isfinite(results[0][4])  # the random step flips something: the roots are compared too
+    for other in results[1:]:
+        assert other[0] == results[0][0] and other[3] == results[0][3] and other[4] == results[0][4]
+        assert np.array_equal(other[1], results[0][1]) and np.array_equal(other[2], results[0][2])
