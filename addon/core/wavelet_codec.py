@@ -28,22 +28,22 @@ MAX_BYTES_PER_VARINT = varint.MAX_BYTES
 class Layout:
     """Where the coefficients of one channel sit (fixed by size, wavelet and levels).
 
-    ``scan`` lists the flat indices of the real coefficients in ``pywt.coeffs_to_array``'s
-    array (which has padding), subband by subband from coarse to fine; the coefficient vector
-    interleaves the three channels along that scan, so neighbours in the vector are alike.
+    The coefficient vector holds the subbands from coarse to fine (pywt's ``wavedec2`` order:
+    approximation, then per level the horizontal, vertical and diagonal details), each in row
+    order with the three channels interleaved, so neighbours in the vector are alike.
+    ``shapes`` lists those subbands' (rows, columns) and ``ends`` where each ends in the vector.
     """
 
     size: int
     wavelet: str
     levels: int
-    shape: tuple
-    slices: list
-    scan: np.ndarray
+    shapes: list
+    ends: np.ndarray
 
     @property
     def count(self):
         """Coefficients over the three channels."""
-        return 3 * len(self.scan)
+        return int(self.ends[-1])
 
 
 def layout(size, wavelet=WAVELET, levels=None):
@@ -55,11 +55,8 @@ def layout(size, wavelet=WAVELET, levels=None):
     if not 1 <= levels <= min(top, MAX_LEVELS):
         raise ValueError(f"wavelet levels must be between 1 and {min(top, MAX_LEVELS)} for {size}² and {wavelet}")
     coefficients = pywt.wavedec2(np.zeros((size, size)), wavelet, mode="symmetric", level=levels)
-    array, slices = pywt.coeffs_to_array(coefficients)
-    index = np.arange(array.size).reshape(array.shape)
-    bands = [slices[0]] + [detail[key] for detail in slices[1:] for key in ("da", "ad", "dd")]
-    scan = np.concatenate([index[band].ravel() for band in bands])
-    return Layout(size, wavelet, levels, array.shape, slices, scan)
+    shapes = [coefficients[0].shape] + [band.shape for detail in coefficients[1:] for band in detail]
+    return Layout(size, wavelet, levels, shapes, np.cumsum([3 * h * w for h, w in shapes]))
 
 
 def analyze(positions, lay, centre):
@@ -67,14 +64,14 @@ def analyze(positions, lay, centre):
     image = (np.asarray(positions, dtype=np.float64) - centre).reshape(lay.size, lay.size, 3)
     # The three channels in one transform along the image axes: 1.5× faster than one per channel.
     coefficients = pywt.wavedec2(image, lay.wavelet, mode="symmetric", level=lay.levels, axes=(0, 1))
-    return pywt.coeffs_to_array(coefficients, axes=(0, 1))[0].reshape(-1, 3)[lay.scan].ravel()
+    return np.concatenate([coefficients[0].ravel()] + [band.ravel() for detail in coefficients[1:] for band in detail])
 
 
 def synthesize(vector, lay, centre):
     """Coefficient vector (3·K,) → geometry image (size², 3)."""
-    array = np.zeros(lay.shape + (3,))
-    array.reshape(-1, 3)[lay.scan] = np.asarray(vector, dtype=np.float64).reshape(-1, 3)
-    coefficients = pywt.array_to_coeffs(array, lay.slices, output_format="wavedec2")
+    vector = np.asarray(vector, dtype=np.float64)
+    bands = [part.reshape(h, w, 3) for part, (h, w) in zip(np.split(vector, lay.ends[:-1]), lay.shapes)]
+    coefficients = [bands[0]] + [tuple(bands[i:i + 3]) for i in range(1, len(bands), 3)]
     image = pywt.waverec2(coefficients, lay.wavelet, mode="symmetric", axes=(0, 1))[:lay.size, :lay.size]
     return image.reshape(-1, 3) + centre
 
