@@ -75,6 +75,17 @@ def test_prediction_is_its_design_columns_times_the_coefficients():
     assert np.array_equal(sc._apply_predictor(references, coefficients), prediction)
 
 
+def test_repeated_and_still_references_are_predicted_exactly():
+    """Still layers make the predictor's columns repeat or vanish; the fit must not blow up."""
+    rng = np.random.default_rng(4)
+    rest, moved = rng.normal(size=(80, 3)), rng.normal(size=(80, 3))
+    references = [rest, moved, moved, rest]  # one zero column, two equal ones
+    coefficients, prediction = sc._fit_predictor(references, moved)
+    assert np.isfinite(coefficients).all() and np.abs(prediction - moved).max() < 1e-6
+    coefficients, prediction = sc._fit_predictor([rest, rest], rest)
+    assert np.abs(prediction - rest).max() < 1e-6
+
+
 def test_dead_zone_by_hand():
     x = np.array([-1.7, -0.66, -0.6, 0.0, 0.64, 0.66, 1.2, 1.66, 2.5])
     np.testing.assert_array_equal(sc._dead_zone(x, 0.65), [-2, -1, 0, 0, 0, 1, 1, 2, 2])
