@@ -16,9 +16,15 @@ MAX_K = 16
 def best_k(u):
     """The ``k`` in 0..MAX_K that codes ``u`` (uint) in the fewest bits, and that bit count."""
     u = np.asarray(u, dtype=np.uint64)
-    costs = [int(np.sum(u >> np.uint64(k))) + len(u) * (1 + k) for k in range(MAX_K + 1)]
-    k = int(np.argmin(costs))
-    return k, costs[k]
+    # Σ (u >> k) falls by Σ ceil((u >> k) / 2) per step, which never grows with k: the cost is
+    # convex in k, so the first k that the next one does not beat is the best.
+    best = 0, int(np.sum(u)) + len(u)
+    for k in range(1, MAX_K + 1):
+        cost = int(np.sum(u >> np.uint64(k))) + len(u) * (1 + k)
+        if cost >= best[1]:
+            break
+        best = k, cost
+    return best
 
 
 def encode(u, k):

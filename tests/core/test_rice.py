@@ -15,6 +15,15 @@ def test_round_trip_of_geometric_values(scale):
     assert len(data) == 5 + (bits - len(u) * k + 7) // 8 + (len(u) * k + 7) // 8
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_best_k_is_the_exhaustive_minimum(seed):
+    rng = np.random.default_rng(seed)
+    u = np.concatenate([rng.geometric(1 / (1 + 10.0 ** rng.uniform(-1, 4)), size=int(rng.integers(1, 3000))) - 1,
+                        rng.integers(0, 2 ** int(rng.integers(1, 20)), size=int(rng.integers(0, 50)))]).astype(np.uint64)
+    costs = [int(np.sum(u >> np.uint64(k))) + len(u) * (1 + k) for k in range(rice.MAX_K + 1)]
+    assert rice.best_k(u) == (int(np.argmin(costs)), min(costs))
+
+
 def test_hand_checked_bits():
     # k = 1: 0 → "1"|"0", 3 → "01"|"1", 2 → "01"|"0": unary 1 01 01 = 10101, remainders 010
     data = rice.encode(np.array([0, 3, 2], dtype=np.uint64), 1)
