@@ -13,7 +13,7 @@ isotropic energy, negative eigenvalues clamped; Smith, de Goes and Kim 2019).
 import numpy as np
 
 from .threads import chunks, thread_map
-from .vector import cross, cross_columns, dot_columns
+from .vector import corner_columns, cross, cross_columns, dot_columns
 
 
 def _frames(P, F):
@@ -101,8 +101,7 @@ class SymmetricDirichlet:
         Returns the four entries of J (k,) each, the frame ``x, y`` (3, k) and the frame-turn
         terms ``e1·n, e2·n, |a + b + c|`` (k,).
         """
-        corners = self._corners[:, part]
-        a, b, c = St[:, corners[0]], St[:, corners[1]], St[:, corners[2]]
+        a, b, c = corner_columns(St, self._corners[:, part])
         mean = a + b + c
         mean_norm = np.sqrt(dot_columns(mean, mean))
         normal = mean / mean_norm
@@ -159,7 +158,7 @@ class SymmetricDirichlet:
         St = np.ascontiguousarray(S.T)
         Tt = np.ascontiguousarray(T.transpose(2, 1, 0))  # (2 tangents, 3 xyz, n)
         value = sum(thread_map(lambda part: self._triangle_derivatives(
-            St, Tt, part, self._corner_gradients[:, :, part], hessians[:, :, part]), chunks(len(self.F))), 0.0)
+            St, Tt, part, self._corner_gradients[:, :, part], hessians[:, :, part]), chunks(m)), 0.0)
         gradient = np.empty((self.n, 3))
         for d in range(3):
             gradient[:, d] = np.bincount(self._corners.ravel(), weights=self._corner_gradients[d].ravel(),
