@@ -60,7 +60,7 @@ def layout(size, wavelet=WAVELET, levels=None):
 
 
 def analyze(positions, lay, centre):
-    """Geometry image (size², 3) → coefficient vector (3·K,), channels interleaved along the scan."""
+    """Geometry image (size², 3) → coefficient vector (3·K,), channels interleaved (see Layout)."""
     image = (np.asarray(positions, dtype=np.float64) - centre).reshape(lay.size, lay.size, 3)
     # The three channels in one transform along the image axes: 1.5× faster than one per channel.
     coefficients = pywt.wavedec2(image, lay.wavelet, mode="symmetric", level=lay.levels, axes=(0, 1))
@@ -69,11 +69,17 @@ def analyze(positions, lay, centre):
 
 def synthesize(vector, lay, centre):
     """Coefficient vector (3·K,) → geometry image (size², 3)."""
-    vector = np.asarray(vector, dtype=np.float64)
-    bands = [part.reshape(h, w, 3) for part, (h, w) in zip(np.split(vector, lay.ends[:-1]), lay.shapes)]
-    coefficients = [bands[0]] + [tuple(bands[i:i + 3]) for i in range(1, len(bands), 3)]
-    image = pywt.waverec2(coefficients, lay.wavelet, mode="symmetric", axes=(0, 1))[:lay.size, :lay.size]
-    return image.reshape(-1, 3) + centre
+    parts = np.split(np.asarray(vector, dtype=np.float64), lay.ends[:-1])
+    image = parts[0].reshape(*lay.shapes[0], 3)
+    for first in range(1, len(parts), 3):  # pywt.waverec2, level by level
+        h, w = lay.shapes[first]
+        # An all-zero subband goes in as None, so pywt skips its filtering: the same image (it
+        # only added zeros), a third faster for a sequence's residuals, whose fine subbands are empty.
+        details = tuple(part.reshape(h, w, 3) if part.any() else None for part in parts[first:first + 3])
+        image = pywt.idwt2((image[:h, :w], details), lay.wavelet, mode="symmetric", axes=(0, 1))
+    image = image[:lay.size, :lay.size].reshape(-1, 3)  # the last level may be a pixel larger
+    image += centre  # in place: the image is pywt's new array or a copy of it
+    return image
 
 
 def ranked_quantized(vector, step):

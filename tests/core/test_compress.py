@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import pywt
 
 from addon.core import compress, owv_stream, varint, wavelet_codec
 from addon.core.geometry_image import bake_geometry_image
@@ -53,6 +54,20 @@ def test_full_layer_is_lossless_up_to_the_quantizer(ellipsoid):
     quantized = np.rint(wavelet_codec.analyze(image, lay, centre) / step) * step
     assert np.allclose(decoded.positions, wavelet_codec.synthesize(quantized, lay, centre), atol=1e-9)
     assert np.abs(decoded.positions - image).max() < 4 * step
+
+
+@pytest.mark.parametrize("size, wavelet", [(257, "bior4.4"), (65, "db2"), (64, "haar")])
+def test_synthesis_skipping_empty_subbands_is_pywts_image_bit_for_bit(size, wavelet):
+    lay = wavelet_codec.layout(size, wavelet)
+    rng = np.random.default_rng(size)
+    parts = np.split(rng.normal(size=lay.count) * (rng.random(lay.count) < 0.05), lay.ends[:-1])
+    for part in parts[2::2]:  # whole subbands empty, as in a sequence's residuals, including all of a level
+        part[:] = 0
+    parts[-2][:] = 0
+    bands = [part.reshape(h, w, 3) for part, (h, w) in zip(parts, lay.shapes)]
+    expected = pywt.waverec2([bands[0]] + [tuple(bands[i:i + 3]) for i in range(1, len(bands), 3)], wavelet,
+                             mode="symmetric", axes=(0, 1))[:size, :size].reshape(-1, 3) + 0.5
+    np.testing.assert_array_equal(wavelet_codec.synthesize(np.concatenate(parts), lay, 0.5), expected)
 
 
 def test_every_layer_decodes_from_its_prefix_and_refines(ellipsoid):
