@@ -172,22 +172,26 @@ class VertexBlockPreconditioner:
         self.b = np.where(definite, b, 0.0)
         det = self.a * self.c - self.b * self.b
         self.inverse = (self.c / det, -self.b / det, self.a / det)
+        self._cross = np.empty_like(a)
 
-    @staticmethod
-    def _times(blocks, v):
+    def _times(self, blocks, v, out=None):
         (a, b, c), x, y = blocks, v[0::2], v[1::2]
-        out = np.empty_like(v)
-        out[0::2] = a * x + b * y
-        out[1::2] = b * x + c * y
+        out = np.empty_like(v) if out is None else out
+        cross = np.multiply(b, y, out=self._cross)  # a kept buffer: see steihaug_cg
+        np.multiply(a, x, out=out[0::2])
+        out[0::2] += cross
+        np.multiply(b, x, out=cross)
+        np.multiply(c, y, out=out[1::2])
+        out[1::2] += cross  # b·x + c·y, the same sum as in either order
         return out
 
     def apply(self, v):
         """``M v`` for a tangent vector (2n,)."""
         return self._times((self.a, self.b, self.c), v)
 
-    def solve(self, v):
-        """``M⁻¹ v``."""
-        return self._times(self.inverse, v)
+    def solve(self, v, out=None):
+        """``M⁻¹ v`` (into ``out``, which must not be ``v``, if given)."""
+        return self._times(self.inverse, v, out)
 
 
 def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
@@ -210,6 +214,9 @@ def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
         tau = (-zMd + np.sqrt(max(zMd * zMd + dMd * (radius ** 2 - zMz), 0.0))) / dMd
         return z + tau * d
 
+    # The vectors are updated in place: on the horse's 97k-long ones, a new array for every
+    # operation cost more than the Hessian product.
+    scaled = np.empty_like(g)
     for iteration in range(max_iterations):
         Hd = H @ d
         curvature = d @ Hd
@@ -219,15 +226,16 @@ def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
         zMz_next = zMz + 2 * alpha * zMd + alpha * alpha * dMd
         if zMz_next >= radius ** 2:
             return to_boundary(), iteration + 1, True
-        z = z + alpha * d
-        r = r + alpha * Hd
-        y = M.solve(r)
+        z += np.multiply(alpha, d, out=scaled)
+        r += np.multiply(alpha, Hd, out=scaled)
+        M.solve(r, out=y)
         ry_next = r @ y
         if ry_next <= tolerance ** 2 * ry0:  # residual in the preconditioner's norm
             return z, iteration + 1, False
         beta = ry_next / ry
         zMz, zMd, dMd = zMz_next, beta * (zMd + alpha * dMd), ry_next + beta * beta * dMd
-        d = -y + beta * d
+        d *= beta
+        d -= y  # −y + β·d
         ry = ry_next
     return z, max_iterations, False
 
