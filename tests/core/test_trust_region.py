@@ -45,6 +45,19 @@ def test_steihaug_cg_without_an_active_radius_gives_the_newton_step():
     assert np.allclose(z, -np.linalg.solve(H.toarray(), g), atol=1e-8)
 
 
+def test_steihaug_cg_updates_only_its_own_vectors():
+    H, g = _spd_test_problem()
+    M = VertexBlockPreconditioner(H)
+    g_before, v = g.copy(), np.arange(40.0)
+    first = steihaug_cg(H, g, np.inf, M, 200, 1e-10)[0]
+    solved = M.solve(v)
+    second = steihaug_cg(H, g, np.inf, M, 200, 1e-10)[0]  # the preconditioner's scratch is reused
+    np.testing.assert_array_equal(g, g_before)
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(solved, M.solve(v))
+    assert first is not second and not np.shares_memory(first, g)
+
+
 def test_steihaug_cg_stops_on_the_radius_in_the_preconditioner_norm():
     H, g = _spd_test_problem()
     M = VertexBlockPreconditioner(H)
