@@ -8,8 +8,8 @@ deliberate format change (a new ``owv_stream.VERSION``) replaces them, with
 ``python -m tests.core.test_stream_compatibility``.
 """
 
-import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -20,14 +20,9 @@ from addon.core.sequence import sequence_encoder
 from tests.core.test_sequence_codec import wobble
 from tests.shapes import icosphere
 
-HERE = os.path.join(os.path.dirname(__file__), "streams")
-STILL = os.path.join(HERE, "ellipsoid_33.owv")
-MOVING = os.path.join(HERE, "wobble_33.owv")
-
-
-def _read(name):
-    with open(name, "rb") as handle:
-        return handle.read()
+HERE = Path(__file__).parent / "streams"
+STILL = HERE / "ellipsoid_33.owv"
+MOVING = HERE / "wobble_33.owv"
 
 
 def _decoded_still(data):
@@ -36,10 +31,10 @@ def _decoded_still(data):
 
 
 def test_a_version_4_mesh_stream_decodes_as_it_did():
-    data = _read(STILL)
+    data = STILL.read_bytes()
     assert data[:4] == owv_stream.MAGIC and int.from_bytes(data[4:6], "little") == owv_stream.VERSION == 4
     layers, decoded = _decoded_still(data)
-    expected = np.load(STILL + ".npz")
+    expected = np.load(f"{STILL}.npz")
     np.testing.assert_allclose(layers, expected["layers"], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(decoded.faces, expected["faces"])
     np.testing.assert_array_equal(decoded.uv, expected["uv"])
@@ -47,35 +42,34 @@ def test_a_version_4_mesh_stream_decodes_as_it_did():
 
 
 def test_a_version_4_sequence_stream_decodes_as_it_did():
-    decoded = sequence_codec.decode_sequence(_read(MOVING))
-    expected = np.load(MOVING + ".npz")
+    data = MOVING.read_bytes()
+    decoded = sequence_codec.decode_sequence(data)
+    expected = np.load(f"{MOVING}.npz")
     np.testing.assert_allclose(decoded.frames, expected["frames"], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(decoded.faces, expected["faces"])
     assert decoded.header.mode == "inter" and decoded.header.layers == len(expected["frames"])
-    flags = [payload[4] for kind, payload, _ in owv_stream.read_chunks(_read(MOVING)) if kind == "FRAM"]
+    flags = [payload[4] for kind, payload, _ in owv_stream.read_chunks(data) if kind == "FRAM"]
     assert flags == [9, 6, 6, 0, 0]  # intra at the fine step; handles and an image layer; linear only
 
 
 def _write():
     """Write both streams and what they decode to (run only for a new format version)."""
-    os.makedirs(HERE, exist_ok=True)
+    HERE.mkdir(exist_ok=True)
     V, F = icosphere(2)
     V = V * np.array([2.0, 1.0, 0.5])
     S = V / np.linalg.norm(V, axis=1, keepdims=True)
     image = bake_geometry_image(V, F, S, 33).positions
     data = compress.encode(V, image, 33, keep=(5, 20, 100), mesh=(F, sphere_to_square(S))).data
-    with open(STILL, "wb") as handle:
-        handle.write(data)
+    STILL.write_bytes(data)
     layers, decoded = _decoded_still(data)
-    np.savez_compressed(STILL + ".npz", layers=layers, faces=decoded.faces, uv=decoded.uv,
+    np.savez_compressed(f"{STILL}.npz", layers=layers, faces=decoded.faces, uv=decoded.uv,
                         vertices=decoded.original_mesh()[0])
     V, F = icosphere(3)
     S = V / np.linalg.norm(V, axis=1, keepdims=True)  # layers 1 and 2 are handle-predicted with image layers
     encoded = sequence_encoder(V, F, S, len(V), size=33).encode(wobble(V, layers=5), 3e-4, handle_fraction=0.1)
-    with open(MOVING, "wb") as handle:
-        handle.write(encoded.data)
+    MOVING.write_bytes(encoded.data)
     decoded = sequence_codec.decode_sequence(encoded.data)
-    np.savez_compressed(MOVING + ".npz", frames=decoded.frames, faces=decoded.faces)
+    np.savez_compressed(f"{MOVING}.npz", frames=decoded.frames, faces=decoded.faces)
     print(f"wrote {STILL} ({len(data)} bytes) and {MOVING} ({len(encoded.data)} bytes)", file=sys.stderr)
 
 
