@@ -91,6 +91,27 @@ class SymmetricDirichlet:
         self._corners = np.ascontiguousarray(self.F.T)  # (3, m)
         self._corner_gradients = None  # (3 xyz, 3 corners, m) scratch of derivatives(), allocated once
 
+    def restricted(self, faces, vertices):
+        """The same energy over the triangles ``faces`` (k,) only, on the vertices ``vertices``
+        (which must include every corner of them), renumbered in that order."""
+        sub = object.__new__(SymmetricDirichlet)
+        sub.area_weight = self.area_weight
+        local = np.full(self.n, -1)
+        local[vertices] = np.arange(len(vertices))
+        sub.F = local[self.F[faces]]
+        sub.n = len(vertices)
+        sub.area = self.area[faces]
+        sub._Dm_inv = np.ascontiguousarray(self._Dm_inv[:, faces])
+        sub._G = np.ascontiguousarray(self._G[:, :, faces])
+        sub._corners = np.ascontiguousarray(sub.F.T)
+        sub._corner_gradients = None
+        return sub
+
+    def triangle_values(self, S):
+        """Energy of each triangle (m,) at positions ``S`` (n, 3); inf where flipped."""
+        _, s1, s2, _ = svd2(*self._jacobians(np.ascontiguousarray(S.T), slice(0, len(self.F)))[0])
+        return np.where(s2 > 0, self.area * _psi(s1, s2, self.area_weight), np.inf)
+
     def _jacobians(self, St, part):
         """Jacobians of the map onto the sphere triangles ``part``, seen along their mean directions.
 

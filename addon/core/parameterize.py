@@ -2,7 +2,8 @@
 
 ``method="trsp"``: a bijective Tutte/stereographic start with a few area-equalizing re-solves,
 then trust-region minimization of a distortion energy that balances angle and area on the
-product of spheres. ``method="conformal"``: the plain Tutte + stereographic map, kept as the
+product of spheres (first over the neighbourhood of the few triangles that hold most of the
+start's energy, when there are such, then over every vertex). ``method="conformal"``: the plain Tutte + stereographic map, kept as the
 baseline the benchmark compares against.
 """
 
@@ -11,6 +12,7 @@ import time
 import numpy as np
 
 from .distortion_energy import SymmetricDirichlet
+from .hot_spots import relax_hot_spots
 from .sphere_quality import map_quality
 from .spherical_init import initial_embedding
 from .trust_region import minimize_on_spheres
@@ -43,7 +45,7 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
     max_iterations : int
         Trust-region iterations at most.
     time_limit : float or None
-        Seconds the trust-region stage may take; the best map so far is kept.
+        Seconds the trust-region stages may take together; the best map so far is kept.
     progress : callable(fraction, message) or None
 
     Returns
@@ -51,8 +53,9 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
     S : (n, 3) float64
         Unit sphere positions, one per vertex, in the input order.
     report : dict
-        ``method``, ``seconds``, ``init_seconds``, the quality figures of
-        :func:`sphere_quality.map_quality`, and the trust-region convergence history.
+        ``method``, ``seconds``, ``init_seconds``, ``hot_spot_seconds`` (with the triangles and
+        iterations of that stage), the quality figures of :func:`sphere_quality.map_quality`,
+        and the trust-region convergence history.
     """
     if method not in METHODS:
         raise ValueError(f"unknown parameterization method '{method}' (choose from {', '.join(METHODS)})")
@@ -74,8 +77,14 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
             "a very elongated shape); no bijective start for the optimizer")
     if method == "trsp":
         energy = SymmetricDirichlet(V, work_F, area_weight=AREA_WEIGHT)
+        notify(0.03, "relaxing crowded spots")
+        S, hot = relax_hot_spots(energy, S, time_limit=time_limit, progress=lambda i, e: notify(
+            0.04, f"relaxing crowded spots {i + 1}: energy of the region {e:.4g}"))
+        report.update(hot_spot_triangles=hot.region_triangles, hot_spot_iterations=hot.iterations,
+                      hot_spot_seconds=hot.seconds)
+        remaining = None if time_limit is None else max(time_limit - hot.seconds, 0.0)
         S, tr = minimize_on_spheres(
-            energy, S, max_iterations=max_iterations, time_limit=time_limit, relative_tolerance=RELATIVE_TOLERANCE,
+            energy, S, max_iterations=max_iterations, time_limit=remaining, relative_tolerance=RELATIVE_TOLERANCE,
             progress=lambda i, e: notify(min(0.05 + 0.95 * (i + 1) / max_iterations, 1.0),
                                          f"trust region {i + 1}: energy {e:.4g}"))
         report.update(iterations=tr.iterations, optimize_seconds=tr.seconds, rejected_steps=tr.rejected_steps,

@@ -240,8 +240,17 @@ def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
     return z, max_iterations, False
 
 
+def _hold(H, held):
+    """``H`` (2n, 2n) CSR with the rows and columns of ``held`` (2n,) bool replaced by the identity's."""
+    H = H.tocoo()
+    keep = ~(held[H.row] | held[H.col])
+    index = np.flatnonzero(held)
+    return sp.csr_matrix((np.r_[H.data[keep], np.ones(len(index))], (np.r_[H.row[keep], index], np.r_[H.col[keep], index])),
+                         shape=H.shape)
+
+
 def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_tolerance=1e-6,
-                        cg_iterations=60, progress=None):
+                        cg_iterations=60, progress=None, movable=None):
     """Minimize ``energy`` over unit positions, starting from a feasible ``S`` (n, 3).
 
     Parameters
@@ -255,6 +264,8 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
     relative_tolerance : float
         Stop when an accepted step lowers the energy by less than this fraction.
     progress : callable(iteration, energy) or None
+    movable : (n,) bool or None
+        The vertices that may move (all when None); the others keep their positions.
 
     Returns
     -------
@@ -276,6 +287,10 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
         # Riemannian Hessian on the sphere: add -(s·∇E) on each tangent plane (kept PSD).
         curvature = np.maximum(-np.einsum("ij,ij->i", S, gradient), 0.0)
         H = pattern.assemble(hessians, np.repeat(curvature, 2))
+        if movable is not None:  # held vertices: zero gradient, identity Hessian rows, so CG keeps them at 0
+            held = np.repeat(~movable, 2)
+            g[held] = 0.0
+            H = _hold(H, held)
         M = VertexBlockPreconditioner(H)
         report.gradient_norm = float(np.sqrt(g @ M.solve(g)))
         if radius is None:  # first step: the full Newton step, limited only by flips
@@ -290,6 +305,8 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
             predicted = -(g @ z + 0.5 * z @ (H @ z))
             trial = S + D
             trial /= np.linalg.norm(trial, axis=1, keepdims=True)
+            if movable is not None:
+                trial[~movable] = S[~movable]  # exactly: re-normalizing moves a unit vector's last bit
             trial_value = energy.value(trial)
             rho = (value - trial_value) / predicted if predicted > 0 else -1.0
             step = np.sqrt(z @ M.apply(z))

@@ -93,7 +93,7 @@ def run(args):
     return [{"title": f"Scale (each size in its own process; trust region capped at {ITERATIONS} iterations; this "
                       f"machine maps fresh memory at {256 / touch:.0f} MiB/s; goal: 500k faces in 8 GiB)",
              "columns": ["faces", "vertices", "parameterize s", "start s", "trust region s",
-                         "iterations", "energy set-up and quality s", "bake + compress s", "peak RSS MiB", "flips",
+                         "iterations", "energy set-up, crowded spots and quality s", "bake + compress s", "peak RSS MiB", "flips",
                          "within 4×", "psnr at 20 %", "stream bytes"],
              "rows": rows},
             {"title": "Growth between sizes (goal: no step worse than O(n log n) in practice)",

@@ -93,3 +93,16 @@ def test_hessians_are_the_projected_second_derivative_through_the_frame_jacobian
     K = np.einsum("tcip,tcj->tijcp", R, G).reshape(len(F), 4, 6)
     expected = energy.area[:, None, None] * (K.transpose(0, 2, 1) @ projected @ K)
     assert np.abs(hessians - expected).max() < 1e-5 * np.abs(expected).max()
+
+
+def test_triangle_values_sum_to_the_energy_and_a_restricted_energy_keeps_its_triangles_values():
+    V, F, S = jittered_sphere(seed=2, scale=0.05)
+    energy = SymmetricDirichlet(V * np.array([1.5, 1.0, 0.7]), F, area_weight=8.0)
+    values = energy.triangle_values(S)
+    assert np.isclose(values.sum(), energy.value(S), rtol=1e-12)
+    faces = np.array([0, 3, 7, 11])
+    vertices = np.unique(F[faces])[::-1]  # any order: the restricted energy renumbers
+    sub = energy.restricted(faces, vertices)
+    assert sub.n == len(vertices)
+    np.testing.assert_allclose(sub.triangle_values(S[vertices]), values[faces], rtol=1e-12)
+    np.testing.assert_array_equal(vertices[sub.F], F[faces])

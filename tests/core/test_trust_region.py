@@ -123,3 +123,13 @@ def test_a_supplied_hessian_buffer_is_filled_with_the_same_values():
     again = energy.derivatives(V, T, buffer)
     assert again[2] is buffer
     assert again[0] == value and np.array_equal(again[1], gradient) and np.array_equal(buffer, hessians)
+
+
+def test_held_vertices_keep_their_positions_bit_for_bit():
+    V, F = shapes.icosphere(2)
+    energy = SymmetricDirichlet(V * np.array([2.0, 1.0, 0.5]), F, area_weight=8.0)
+    movable = np.random.default_rng(5).random(len(V)) < 0.5
+    S, report = minimize_on_spheres(energy, V, max_iterations=10, movable=movable)
+    np.testing.assert_array_equal(S[~movable], V[~movable])
+    assert np.abs(S[movable] - V[movable]).max() > 1e-3
+    assert report.energy < report.energy_start and map_quality(V, F, S)["flips"] == 0

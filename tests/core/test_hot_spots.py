@@ -1,0 +1,41 @@
+import numpy as np
+
+from addon.core.distortion_energy import SymmetricDirichlet
+from addon.core.hot_spots import MAX_REGION, relax_hot_spots
+from addon.core.sphere_quality import map_quality
+from tests import shapes
+
+
+def crowded_pole(V, radius=0.3, squeeze=0.01):
+    """The sphere map of the unit icosphere ``V`` with the cap within ``radius`` of +z squeezed
+    towards the pole (a bijective radial map): a few crowded triangles hold most of the energy."""
+    polar = np.arccos(np.clip(V[:, 2], -1, 1))
+    inside = polar < radius
+    azimuth = np.arctan2(V[:, 1], V[:, 0])
+    new_polar = np.where(inside, polar * squeeze, polar)
+    S = np.column_stack([np.sin(new_polar) * np.cos(azimuth), np.sin(new_polar) * np.sin(azimuth), np.cos(new_polar)])
+    S[~inside] = V[~inside]
+    return S
+
+
+def test_a_crowded_spot_is_relaxed_and_nothing_outside_its_region_moves():
+    V, F = shapes.icosphere(4)
+    energy = SymmetricDirichlet(V, F, area_weight=8.0)
+    S0 = crowded_pole(V)
+    assert map_quality(V, F, S0)["flips"] == 0
+    S, report = relax_hot_spots(energy, S0)
+    assert 0 < report.region_triangles <= MAX_REGION * len(F) and report.iterations > 0
+    moved = np.any(S != S0, axis=1)
+    near_pole = V[:, 2] > np.cos(0.3 + 0.25)  # the squeezed cap, plus a few edge rings
+    assert moved.any() and not moved[~near_pole].any()
+    assert energy.value(S) < 0.2 * energy.value(S0)
+    assert map_quality(V, F, S)["flips"] == 0
+    assert np.allclose(np.linalg.norm(S, axis=1), 1.0)
+
+
+def test_an_even_map_is_left_alone():
+    V, F = shapes.icosphere(3)
+    energy = SymmetricDirichlet(V * np.array([1.3, 1.0, 0.8]), F, area_weight=8.0)
+    S, report = relax_hot_spots(energy, V)
+    assert report.region_triangles == 0 and report.iterations == 0
+    np.testing.assert_array_equal(S, V)
