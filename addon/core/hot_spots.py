@@ -24,20 +24,25 @@ TOLERANCE = 1e-2  # stop after two accepted steps that each gain less than 1 %
 
 @dataclass
 class HotSpotReport:
-    hot_triangles: int = 0
-    region_triangles: int = 0  # 0 when skipped
+    hot_triangles: int = 0  # 0 when skipped
+    region_triangles: int = 0
     iterations: int = 0
     region_energy_before: float = 0.0  # of the region's triangles; the others' do not change
     region_energy_after: float = 0.0
     seconds: float = 0.0
 
 
-def hot_region(energy, S, rings=RINGS, share=SHARE):
+def hot_region(energy, S, rings=RINGS, share=SHARE, max_region=MAX_REGION):
     """Movable vertices (n,) bool and the triangles touching them (k,), around the fewest
-    triangles that hold ``share`` of the energy at ``S`` (n, 3)."""
+    triangles that hold ``share`` of the energy at ``S`` (n, 3); None when even those
+    triangles are more than ``max_region`` of the mesh (the energy is spread out)."""
     F, n = energy.F, energy.n
     values = energy.triangle_values(S)
-    order = np.argsort(values)[::-1]
+    most = max(int(max_region * len(F)), 1)
+    top = np.argpartition(values, len(F) - most)[len(F) - most:]  # O(m), unlike a full sort
+    if values[top].sum() < share * values.sum():
+        return None
+    order = top[np.argsort(values[top])[::-1]]
     hot_count = int(np.searchsorted(np.cumsum(values[order]), share * values.sum())) + 1
     movable = np.zeros(n, dtype=bool)
     movable[F[order[:hot_count]].ravel()] = True
@@ -56,9 +61,10 @@ def relax_hot_spots(energy, S, max_iterations=100, time_limit=None, progress=Non
     :func:`trust_region.minimize_on_spheres`.
     """
     started = time.perf_counter()
-    movable, faces, hot_count = hot_region(energy, S)
-    report = HotSpotReport(hot_triangles=hot_count)
-    if len(faces) <= MAX_REGION * len(energy.F):
+    region = hot_region(energy, S)
+    report = HotSpotReport()
+    if region is not None and len(region[1]) <= MAX_REGION * len(energy.F):
+        movable, faces, report.hot_triangles = region
         vertices = np.unique(energy.F[faces])
         local, tr = minimize_on_spheres(energy.restricted(faces, vertices), S[vertices], max_iterations=max_iterations,
                                         time_limit=time_limit, relative_tolerance=TOLERANCE, progress=progress,
