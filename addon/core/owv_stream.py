@@ -9,7 +9,9 @@ import struct
 import zlib
 
 MAGIC = b"OWV\x00"
-VERSION = 4  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans
+VERSION = 5  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
+# 5: sequence predictors on smoothed layer differences (SEQH smoothing byte)
+READABLE = (4, 5)  # version 4 streams still decode exactly as they did
 MAX_CHUNK = 1 << 30
 
 
@@ -27,6 +29,11 @@ def header_bytes():
     return MAGIC + struct.pack("<H", VERSION)
 
 
+def version_of(data):
+    """The format version a stream's first 6 bytes name (the caller checks the magic)."""
+    return struct.unpack_from("<H", data, 4)[0]
+
+
 def read_chunks(data):
     """Parse a stream into ``[(kind, payload, end offset)]``, checking magic, version and CRCs.
 
@@ -36,9 +43,10 @@ def read_chunks(data):
     data = bytes(data)
     if len(data) < 6 or data[:4] != MAGIC:
         raise OwvError("not an OctaWave stream (bad magic number)")
-    (version,) = struct.unpack_from("<H", data, 4)
-    if version != VERSION:
-        raise OwvError(f"unsupported .owv version {version} (this reader knows version {VERSION})")
+    version = version_of(data)
+    if version not in READABLE:
+        raise OwvError(f"unsupported .owv version {version} (this reader knows versions "
+                       f"{', '.join(map(str, READABLE))})")
     chunks, offset = [], 6
     while offset < len(data):
         if len(data) - offset < 12:

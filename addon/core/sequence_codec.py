@@ -8,6 +8,11 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    ``P_c = L_c + Σ_j α_j (D_j,c − L_c) + β·L + γ`` with ``L`` the previous decoded layer.
    The encoder fits α, β, γ by least squares against the true layer and sends them as f32.
    A layer that moves within the span of earlier poses is predicted almost exactly.
+   **Smoothed references.** The decoded layers carry their quantizer's noise, which those
+   differences would carry into the prediction; the encoder also fits the same predictor on
+   the differences smoothed over the mesh (plus the group layer's detail on the smoothed last
+   layer, :func:`_references`) and keeps whichever leaves less error (elastic cow at Draco
+   8-bit's psnr: 7.8 → 7.1 bpvf).
    **Handle prediction.** Poses that bend and turn (articulated or variational deformations)
    leave no linear prediction close; for them the encoder may send the true positions of a
    few handles (farthest-point samples of the first layer, listed once in ``HNDL``) as offsets
@@ -31,6 +36,7 @@ import struct
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from . import compress, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
 from .bake import readback_matrix_uv
@@ -52,7 +58,9 @@ MIN_HANDLES, MAX_HANDLES = 16, 4096
 PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
 HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
 KEY_STEP_RATIO = 0.25  # an inter stream's intra layers in quarter steps: every later layer inherits their error
-_INTRA, _IMAGE, _HANDLES, _FINE = 1, 2, 4, 8  # layer flags
+SMOOTHING = 4  # neighbour-averaging passes over the predictor's layer differences (0: none, as in version 4)
+MAX_SMOOTHING = 64
+_INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED = 1, 2, 4, 8, 16  # layer flags
 
 
 def _dead_zone(x, zone):
@@ -97,6 +105,7 @@ class SequenceHeader:
     references: int
     frame_start: int = 1
     fps: float = 24.0
+    smoothing: int = 0  # passes of :class:`_Smoother` over the predictor's differences
 
 
 @dataclass
@@ -178,6 +187,54 @@ def _reference_indices(k, header, model_coded=()):
     return [group] + recent
 
 
+class _Smoother:
+    """Decoded layers averaged over their edge neighbours ``passes`` times, each layer once.
+
+    A decoded layer carries its quantizer's noise, white across vertices; the predictor's
+    differences between layers would extrapolate that noise into the next layer, whose residual
+    then has to cancel it. Their smoothed versions keep the motion and drop most of the noise
+    (elastic cow at 58 dB, order-0 entropy of the residuals: 5.4 → 4.2 bits per vertex).
+    """
+
+    def __init__(self, faces, n, passes):
+        E = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+        A = sp.csr_matrix((np.ones(2 * len(E)), (np.r_[E[:, 0], E[:, 1]], np.r_[E[:, 1], E[:, 0]])), shape=(n, n))
+        A.data[:] = 1.0  # each edge once, whichever faces share it
+        degree = np.asarray(A.sum(axis=1)).ravel()
+        isolated = degree == 0  # a vertex with no edge keeps its value
+        self.average = (sp.diags(1.0 / np.where(isolated, 1.0, degree)) @ A + sp.diags(isolated.astype(np.float64))).tocsr()
+        self.passes = passes
+        self.layers = {}
+
+    def __call__(self, j, layer):
+        """Smoothed layer ``j`` (n, 3), from ``layer`` the first time it is asked for."""
+        if j not in self.layers:
+            for _ in range(self.passes):
+                layer = self.average @ layer
+            self.layers[j] = layer
+        return self.layers[j]
+
+    def keep_only(self, indices):
+        """Forget the layers no later prediction can use."""
+        for j in set(self.layers) - set(indices):
+            del self.layers[j]
+
+
+def _references(indices, layers, smoother):
+    """The arrays the predictor combines for reference layers ``indices`` (group layer first,
+    most recent last) of ``layers``: the layers themselves, or, with a ``smoother``, the most
+    recent layer plus each other layer's smoothed difference to it, plus one more array that
+    carries the group layer's detail onto the most recent layer's smooth shape."""
+    last = layers[indices[-1]]
+    if smoother is None:
+        return [layers[j] for j in indices]
+    smooth_last = smoother(indices[-1], last)
+    references = [last + (smoother(j, layers[j]) - smooth_last) for j in indices[:-1]]
+    group = indices[0]
+    references.append(layers[group] + (smooth_last - smoother(group, layers[group])))
+    return references + [last]
+
+
 def _design(references, channel):
     """Columns (n, p), Fortran order, of the channel's predictor: differences to the last
     reference, its xyz, 1; and the base the prediction adds them to."""
@@ -215,6 +272,21 @@ def _fit_predictor(references, target):
         coefficients.append(_least_squares(M, target[:, channel] - base).astype(np.float32))
     coefficients = np.array(coefficients)
     return coefficients, _apply_predictor(references, coefficients)
+
+
+def _best_predictor(indices, decoded, smoother, target):
+    """``(coefficients, prediction, smoothed)``: the predictor on the raw reference layers or,
+    when a ``smoother`` is given and it leaves less error, the one on smoothed references.
+    Both are needed: smoothing drops quantizer noise, but only raw layers can repeat an
+    earlier pose exactly."""
+    coefficients, prediction = _fit_predictor([decoded[j] for j in indices], target)
+    if smoother is None:
+        return coefficients, prediction, False
+    smoother.keep_only(indices)
+    smooth_coefficients, smooth_prediction = _fit_predictor(_references(indices, decoded, smoother), target)
+    if np.sum((target - smooth_prediction) ** 2) < np.sum((target - prediction) ** 2):
+        return smooth_coefficients, smooth_prediction, True
+    return coefficients, prediction, False
 
 
 def _apply_predictor(references, coefficients):
@@ -295,8 +367,11 @@ class SequenceEncoder:
 
     def encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
                image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None,
-               handle_fraction=HANDLE_FRACTION):
+               handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.
+
+        ``smoothing``: neighbour-averaging passes over the differences an inter layer is
+        predicted from (0: the raw decoded layers, as format version 4 predicts).
 
         ``handle_fraction``: handles per vertex offered to inter layers that a linear prediction
         misses by more than a quarter step (0: never); a layer uses them only when that is cheaper.
@@ -312,14 +387,17 @@ class SequenceEncoder:
             raise ValueError(f"the quantizer step must be positive, not {step}")
         if not 1 <= references <= MAX_REFERENCES:
             raise ValueError(f"references must be between 1 and {MAX_REFERENCES}")
+        if not 0 <= smoothing <= MAX_SMOOTHING:
+            raise ValueError(f"smoothing must be between 0 and {MAX_SMOOTHING} passes")
         too_large = size_problem(frames.shape[1], frames.shape[0])
         if too_large:
             raise ValueError(too_large)
         lo, hi = frames[0].min(axis=0), frames[0].max(axis=0)
         header = SequenceHeader(frames.shape[1], len(frames), self.size, self.lay.wavelet, self.lay.levels,
                                 float(step), 0.5 * (lo + hi), mode, int(key_interval) if mode == "inter" else 1,
-                                int(references), int(frame_start), float(fps))
+                                int(references), int(frame_start), float(fps), int(smoothing))
         n = frames.shape[1]
+        smoother = _Smoother(self.faces, n, header.smoothing) if header.smoothing and mode == "inter" else None
         decoded = np.empty_like(frames)
         infos, models, deformers = [], dict(models or {}), {}
         too_costly = model_layers.budget_problem(n, models.values())
@@ -346,20 +424,22 @@ class SequenceEncoder:
                 data += owv_stream.chunk("MODL", payload)
                 infos.append(LayerInfo(k, False, 0.0, len(payload) + 12, len(data), model=True))
             else:
+                smoothed = False
                 if intra:
                     coefficients = np.zeros((3, 0), np.float32)
                     prediction = np.broadcast_to(header.centre, target.shape)
                 else:
                     group, *_ = indices = _reference_indices(k, header, models)
-                    coefficients, prediction = _fit_predictor([decoded[j] for j in indices], target)
+                    coefficients, prediction, smoothed = _best_predictor(indices, decoded, smoother, target)
                 payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
-                                                                 image_ratios, fine=intra and mode == "inter")
+                                                                 image_ratios, fine=intra and mode == "inter",
+                                                                 smoothed=smoothed)
                 if (predictor is not None and not intra and group not in uneditable
                         and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step
                         and solve_budget_problem(n, models.values(), edited + [group]) is None):
                     try:
                         trial = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
-                                                        target, step, image_ratios)
+                                                        target, step, image_ratios, smoothed)
                     except (ValueError, RuntimeError):  # collapsed triangles in the group's rest layer
                         uneditable.add(group)
                     else:
@@ -379,22 +459,25 @@ class SequenceEncoder:
             info.end += len(head)
         return EncodedSequence(bytes(head + data), header, infos, decoded, len(handle_chunk))
 
-    def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios):
+    def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios,
+                           smoothed):
         """Layer ``k`` coded on a handle prediction: the handles' offsets from the ``linear``
         prediction in ``HANDLE_STEP_RATIO`` steps, then the residual as usual."""
         handles = predictor.handles
         handle_step = step * HANDLE_STEP_RATIO
         offsets = np.rint((target[handles] - linear[handles]) / handle_step).astype(np.int64)
         edit = predictor.predict(group, rest, linear, offsets, handle_step)
-        return self._code_residual(k, False, coefficients, edit, target, step, image_ratios, offsets)
+        return self._code_residual(k, False, coefficients, edit, target, step, image_ratios, offsets,
+                                   smoothed=smoothed)
 
     def _code_residual(self, k, intra, coefficients, prediction, target, step, image_ratios, offsets=None,
-                       fine=False):
+                       fine=False, smoothed=False):
         """The cheapest of: vertex residual only, or an image layer at each ratio plus the rest.
 
         Candidates are ranked by an entropy estimate, so only the chosen one is packed.
         ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
-        at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers).
+        at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers); ``smoothed``: the predictor
+        combines smoothed references (:func:`_references`).
         """
         step = step * KEY_STEP_RATIO if fine else step
         residual = target - prediction
@@ -414,7 +497,7 @@ class SequenceEncoder:
             candidates.append((bits, ratio, (image_step, q, approximation), qv))
         _, ratio, image, qv = min(candidates, key=lambda c: c[0])
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
-                 | (_FINE if fine else 0))
+                 | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0))
         payload = struct.pack("<IBB", k, flags, coefficients.shape[1])
         payload += coefficients.astype("<f4").tobytes()
         if offsets is not None:
@@ -497,10 +580,11 @@ def _header_payload(h):
     name = h.wavelet.encode("ascii")
     return (struct.pack("<IIHBB", h.vertices, h.layers, h.size, h.levels, len(name)) + name
             + struct.pack("<d3d", h.step, *h.centre)
-            + struct.pack("<BIBif", MODES.index(h.mode), h.key_interval, h.references, h.frame_start, h.fps))
+            + struct.pack("<BIBifB", MODES.index(h.mode), h.key_interval, h.references, h.frame_start, h.fps,
+                          h.smoothing))
 
 
-def _read_header(payload):
+def _read_header(payload, version=owv_stream.VERSION):
     r = Reader(payload, "sequence header")
     vertices, layers, size, levels, name_length = r.unpack("<IIHBB")
     try:
@@ -509,6 +593,7 @@ def _read_header(payload):
         raise OwvError("sequence header names an unreadable wavelet") from None
     step, *centre = r.unpack("<d3d")
     mode, key_interval, references, frame_start, fps = r.unpack("<BIBif")
+    (smoothing,) = r.unpack("<B") if version >= 5 else (0,)
     try:
         check_image_size(size)
         lay = wavelet_codec.layout(size, wavelet, levels)
@@ -519,10 +604,10 @@ def _read_header(payload):
     if vertices > compress.MAX_VERTICES or not 1 <= layers <= MAX_LAYERS or vertices * layers > MAX_VERTEX_LAYERS:
         raise OwvError(f"sequence header claims {vertices} vertices and {layers} layers "
                        f"(limits {compress.MAX_VERTICES}, {MAX_LAYERS}, {MAX_VERTEX_LAYERS} vertices × layers)")
-    if mode >= len(MODES) or not 1 <= references <= MAX_REFERENCES:
-        raise OwvError(f"sequence header has mode {mode} and {references} references")
+    if mode >= len(MODES) or not 1 <= references <= MAX_REFERENCES or smoothing > MAX_SMOOTHING:
+        raise OwvError(f"sequence header has mode {mode}, {references} references and {smoothing} smoothing passes")
     header = SequenceHeader(vertices, layers, size, wavelet, levels, step, np.array(centre), MODES[mode],
-                            key_interval, references, frame_start, fps)
+                            key_interval, references, frame_start, fps, smoothing)
     return header, lay
 
 
@@ -534,7 +619,7 @@ def decode_sequence(data, progress=None):
     chunks = owv_stream.read_chunks(data)
     if not chunks or chunks[0][0] != "SEQH":
         raise OwvError("stream has no sequence header chunk")
-    header, lay = _read_header(chunks[0][1])
+    header, lay = _read_header(chunks[0][1], owv_stream.version_of(data))
     if len(chunks) < 2 or chunks[1][0] != "MESH":
         raise OwvError("sequence stream has no mesh chunk after its header")
     faces, uv = mesh_chunk.decode_mesh(chunks[1][1], header.vertices)
@@ -564,6 +649,7 @@ def decode_sequence(data, progress=None):
     if too_costly:
         raise OwvError(too_costly)
     R = readback_matrix_uv(uv, header.size)
+    smoother = _Smoother(faces, n, header.smoothing) if header.smoothing and header.mode == "inter" else None
     frames = np.empty((len(frame_chunks), n, 3))
     deformers = {}
     for k, (kind, payload, _) in enumerate(frame_chunks):
@@ -577,7 +663,7 @@ def decode_sequence(data, progress=None):
                 raise OwvError(f"model layer {k} regenerates to non-finite positions")
         else:
             with np.errstate(over="ignore", invalid="ignore"):  # overflowing layers are refused inside
-                frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor)
+                frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother)
         if progress:
             progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
@@ -591,23 +677,26 @@ def _read_handles(payload, n):
     return handles
 
 
-def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor):
+def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother):
     r = Reader(payload, f"layer {k}")
     index, flags, p = r.unpack("<IBB")
     if index != k:
         raise OwvError(f"layer chunk {k} says it is layer {index} (chunks out of order)")
     intra = bool(flags & _INTRA)
-    if (intra != bool(_is_intra(k, header)) or flags & ~(_INTRA | _IMAGE | _HANDLES | _FINE)
-            or bool(flags & _FINE) != (intra and header.mode == "inter")):
+    smoothed = bool(flags & _SMOOTHED)
+    if (intra != bool(_is_intra(k, header)) or flags & ~(_INTRA | _IMAGE | _HANDLES | _FINE | _SMOOTHED)
+            or bool(flags & _FINE) != (intra and header.mode == "inter") or (smoothed and (intra or smoother is None))):
         raise OwvError(f"layer {k} has flags {flags}, which this stream's mode does not allow")
     refs = [] if intra else _reference_indices(k, header, model_coded)
-    if p != (0 if intra else len(refs) + 3):
+    if p != (0 if intra else len(refs) + 3 + smoothed):
         raise OwvError(f"layer {k} has {p} predictor coefficients per channel")
     coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
     if not np.isfinite(coefficients).all():
         raise OwvError(f"layer {k} has non-finite predictor coefficients")
+    if smoother is not None and not intra:
+        smoother.keep_only(refs)
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
-         else _apply_predictor([frames[j] for j in refs], coefficients))
+         else _apply_predictor(_references(refs, frames, smoother if smoothed else None), coefficients))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
         offsets = _unpack_ints(r, 3 * len(predictor.handles)).reshape(-1, 3)
         try:

@@ -383,3 +383,52 @@ def test_forged_handle_streams_are_refused(bending, encoder, monkeypatch):
     with pytest.raises(OwvError, match="vertex solves"):
         sc.decode_sequence(data)
     assert not any(layer.handle_predicted for layer in encoder.encode(bending, 1e-3).layers)
+
+
+def test_one_smoothing_pass_is_the_mean_of_the_edge_neighbours():
+    from tests.shapes import tetrahedron
+
+    V, F = tetrahedron()
+    F = np.vstack([F, [[0, 1, 2]]])  # a repeated face adds no edge weight
+    X = np.column_stack([np.arange(4.0), np.ones(4), np.zeros(4)])
+    X = np.vstack([X, [[7.0, 8.0, 9.0]]])  # vertex 4 has no edge: it keeps its value
+    smoother = sc._Smoother(F, 5, passes=1)
+    smoothed = smoother(0, X)
+    np.testing.assert_allclose(smoothed[:4, 0], [(6 - i) / 3 for i in range(4)])
+    np.testing.assert_allclose(smoothed[:4, 1], 1.0)  # constants stay
+    np.testing.assert_array_equal(smoothed[4], X[4])
+    assert smoother(0, None) is smoothed  # each layer is smoothed once
+    smoother.keep_only([1])
+    assert smoother.layers == {}
+
+
+def test_smoothed_predictions_decode_exactly_and_cost_less_than_raw_ones(sphere, encoder):
+    frames = wobble(sphere[0], layers=10)
+    raw = encoder.encode(frames, 1e-3, smoothing=0)
+    smoothed = encoder.encode(frames, 1e-3)
+    assert sum(bool(f & sc._SMOOTHED) for f in _flags(smoothed.data)) >= 3
+    assert not any(f & sc._SMOOTHED for f in _flags(raw.data))
+    assert len(smoothed.data) < 0.97 * len(raw.data)
+    decoded = sc.decode_sequence(smoothed.data)
+    assert decoded.header.smoothing == sc.SMOOTHING
+    np.testing.assert_array_equal(decoded.frames, smoothed.decoded)
+
+
+def _frame_payloads(data):
+    from addon.core import owv_stream
+
+    return [body for kind, body, _ in owv_stream.read_chunks(data) if kind == "FRAM"]
+
+
+def _flags(data):
+    return [payload[4] for payload in _frame_payloads(data)]
+
+
+def test_a_smoothed_layer_in_a_stream_without_smoothing_is_refused(sphere, encoder):
+    data = encoder.encode(wobble(sphere[0], layers=4), 1e-3, smoothing=0).data
+    flagged = _rebuilt(data, lambda kind, body: (kind, body[:4] + bytes([body[4] | sc._SMOOTHED]) + body[5:])
+                       if kind == "FRAM" and body[4] == 0 else (kind, body))
+    with pytest.raises(OwvError, match="flags"):
+        sc.decode_sequence(flagged)
+    with pytest.raises(ValueError, match="smoothing must be between 0 and 64"):
+        encoder.encode(wobble(sphere[0], layers=2), 1e-3, smoothing=65)

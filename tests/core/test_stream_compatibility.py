@@ -1,17 +1,18 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format version 4 and are never rewritten to make
-this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
-steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a decoder's
-arithmetic changed, and streams users already have would decode differently. Only a
-deliberate format change (a new ``owv_stream.VERSION``) replaces them, with
-``python -m tests.core.test_stream_compatibility``.
+The files in ``streams/`` were written at format versions 4 and 5 and are never rewritten to
+make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
+steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
+decoder's arithmetic changed, and streams users already have would decode differently. Only a
+deliberate format change (a new ``owv_stream.VERSION``) adds streams of the new version, with
+``python -m tests.core.test_stream_compatibility``; the older ones stay.
 """
 
 import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from addon.core import compress, owv_stream, sequence_codec
 from addon.core.geometry_image import bake_geometry_image
@@ -21,8 +22,20 @@ from tests.core.test_sequence_codec import wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-STILL = HERE / "ellipsoid_33.owv"
-MOVING = HERE / "wobble_33.owv"
+SUFFIX = {4: "", 5: "_v5"}  # the version 4 files kept their first names
+
+
+def still(version):
+    return HERE / f"ellipsoid_33{SUFFIX[version]}.owv"
+
+
+def moving(version):
+    return HERE / f"wobble_33{SUFFIX[version]}.owv"
+
+
+# FRAM flags of the golden sequence streams: intra at the fine step (9); handles and an image
+# layer (6), on smoothed references (22); linear only (0), on smoothed references (16).
+MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16]}
 
 
 def _decoded_still(data):
@@ -30,30 +43,36 @@ def _decoded_still(data):
     return np.stack(decoded.layer_positions), decoded
 
 
-def test_a_version_4_mesh_stream_decodes_as_it_did():
-    data = STILL.read_bytes()
-    assert data[:4] == owv_stream.MAGIC and int.from_bytes(data[4:6], "little") == owv_stream.VERSION == 4
+@pytest.mark.parametrize("version", owv_stream.READABLE)
+def test_a_mesh_stream_decodes_as_it_did(version):
+    data = still(version).read_bytes()
+    assert data[:4] == owv_stream.MAGIC and owv_stream.version_of(data) == version
     layers, decoded = _decoded_still(data)
-    expected = np.load(f"{STILL}.npz")
+    expected = np.load(f"{still(version)}.npz")
     np.testing.assert_allclose(layers, expected["layers"], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(decoded.faces, expected["faces"])
     np.testing.assert_array_equal(decoded.uv, expected["uv"])
     np.testing.assert_allclose(decoded.original_mesh()[0], expected["vertices"], rtol=0, atol=1e-9)
 
 
-def test_a_version_4_sequence_stream_decodes_as_it_did():
-    data = MOVING.read_bytes()
+@pytest.mark.parametrize("version", owv_stream.READABLE)
+def test_a_sequence_stream_decodes_as_it_did(version):
+    data = moving(version).read_bytes()
+    assert owv_stream.version_of(data) == version
     decoded = sequence_codec.decode_sequence(data)
-    expected = np.load(f"{MOVING}.npz")
+    expected = np.load(f"{moving(version)}.npz")
     np.testing.assert_allclose(decoded.frames, expected["frames"], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(decoded.faces, expected["faces"])
     assert decoded.header.mode == "inter" and decoded.header.layers == len(expected["frames"])
+    assert decoded.header.smoothing == (0 if version == 4 else sequence_codec.SMOOTHING)
     flags = [payload[4] for kind, payload, _ in owv_stream.read_chunks(data) if kind == "FRAM"]
-    assert flags == [9, 6, 6, 0, 0]  # intra at the fine step; handles and an image layer; linear only
+    assert flags == MOVING_FLAGS[version]
 
 
 def _write():
-    """Write both streams and what they decode to (run only for a new format version)."""
+    """Write both streams of the current version and what they decode to (run only for a new
+    format version)."""
+    STILL, MOVING = still(owv_stream.VERSION), moving(owv_stream.VERSION)
     HERE.mkdir(exist_ok=True)
     V, F = icosphere(2)
     V = V * np.array([2.0, 1.0, 0.5])
