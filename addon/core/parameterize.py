@@ -3,8 +3,8 @@
 ``method="trsp"``: a bijective Tutte/stereographic start with a few area-equalizing re-solves,
 then trust-region minimization of a distortion energy that balances angle and area on the
 product of spheres (first over the neighbourhood of the few triangles that hold most of the
-start's energy, when there are such, then over every vertex). ``method="conformal"``: the plain Tutte + stereographic map, kept as the
-baseline the benchmark compares against.
+start's energy, when there are such, then over every vertex). ``method="conformal"``: the
+plain Tutte + stereographic map, kept as the baseline the benchmark compares against.
 """
 
 import time
