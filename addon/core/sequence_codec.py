@@ -11,7 +11,7 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    **Smoothed references.** The decoded layers carry their quantizer's noise, which those
    differences would carry into the prediction; the encoder also fits the same predictor on
    the differences smoothed over the mesh (plus the group layer's detail on the smoothed last
-   layer, :func:`_references`) and keeps whichever leaves less error (elastic cow at Draco
+   layer, :func:`_differences`) and keeps whichever leaves less error (elastic cow at Draco
    8-bit's psnr: 7.8 → 7.1 bpvf).
    **Handle prediction.** Poses that bend and turn (articulated or variational deformations)
    leave no linear prediction close; for them the encoder may send the true positions of a
@@ -220,32 +220,30 @@ class _Smoother:
             del self.layers[j]
 
 
-def _references(indices, layers, smoother):
-    """The arrays the predictor combines for reference layers ``indices`` (group layer first,
-    most recent last) of ``layers``: the layers themselves, or, with a ``smoother``, the most
-    recent layer plus each other layer's smoothed difference to it, plus one more array that
-    carries the group layer's detail onto the most recent layer's smooth shape."""
+def _differences(indices, layers, smoother):
+    """The arrays (n, 3) the predictor weighs for reference layers ``indices`` (group layer
+    first, most recent ``L`` last) of ``layers``: each other layer's difference to ``L`` or,
+    with a ``smoother``, the smoothed differences plus one more, the group layer's detail
+    (its difference to ``L`` less the smoothed one)."""
     last = layers[indices[-1]]
     if smoother is None:
-        return [layers[j] for j in indices]
+        return [layers[j] - last for j in indices[:-1]]
     smooth_last = smoother(indices[-1], last)
-    references = [last + (smoother(j, layers[j]) - smooth_last) for j in indices[:-1]]
     group = indices[0]
-    references.append(layers[group] + (smooth_last - smoother(group, layers[group])))
-    return references + [last]
+    differences = [smoother(j, layers[j]) - smooth_last for j in indices[:-1]]
+    return differences + [layers[group] - last - (smoother(group, layers[group]) - smooth_last)]
 
 
-def _design(references, channel):
-    """Columns (n, p), Fortran order, of the channel's predictor: differences to the last
-    reference, its xyz, 1; and the base the prediction adds them to."""
-    last = references[-1]
-    r = len(references) - 1
+def _design(last, differences, channel):
+    """Columns (n, p), Fortran order, of the channel's predictor: the differences, the last
+    reference's xyz, 1."""
+    r = len(differences)
     M = np.empty((len(last), r + 4), order="F")
-    for j, reference in enumerate(references[:-1]):
-        np.subtract(reference[:, channel], last[:, channel], out=M[:, j])
+    for j, difference in enumerate(differences):
+        M[:, j] = difference[:, channel]
     M[:, r:r + 3] = last
     M[:, r + 3] = 1.0
-    return last[:, channel], M
+    return M
 
 
 def _least_squares(M, y):
@@ -264,14 +262,14 @@ def _least_squares(M, y):
     return basis @ ((basis.T @ (M.T @ y)) / strength[kept]) / scale
 
 
-def _fit_predictor(references, target):
-    """f32 coefficients (3, p) and the prediction (n, 3) they give."""
-    coefficients = []
-    for channel in range(3):
-        base, M = _design(references, channel)
-        coefficients.append(_least_squares(M, target[:, channel] - base).astype(np.float32))
-    coefficients = np.array(coefficients)
-    return coefficients, _apply_predictor(references, coefficients)
+def _fit_predictor(indices, layers, target, smoother=None):
+    """f32 coefficients (3, p) of the predictor of ``target`` (n, 3) from the reference layers
+    ``indices`` of ``layers`` (smoothed with a ``smoother``), and the prediction (n, 3) they give."""
+    last = layers[indices[-1]]
+    differences = _differences(indices, layers, smoother)
+    coefficients = np.array([_least_squares(_design(last, differences, c), target[:, c] - last[:, c]).astype(np.float32)
+                             for c in range(3)])
+    return coefficients, _apply_predictor(indices, layers, coefficients, smoother)
 
 
 def _best_predictor(indices, decoded, smoother, target):
@@ -279,27 +277,43 @@ def _best_predictor(indices, decoded, smoother, target):
     when a ``smoother`` is given and it leaves less error, the one on smoothed references.
     Both are needed: smoothing drops quantizer noise, but only raw layers can repeat an
     earlier pose exactly."""
-    coefficients, prediction = _fit_predictor([decoded[j] for j in indices], target)
+    coefficients, prediction = _fit_predictor(indices, decoded, target)
     if smoother is None:
         return coefficients, prediction, False
     smoother.keep_only(indices)
-    smooth_coefficients, smooth_prediction = _fit_predictor(_references(indices, decoded, smoother), target)
+    smooth_coefficients, smooth_prediction = _fit_predictor(indices, decoded, target, smoother)
     if np.sum((target - smooth_prediction) ** 2) < np.sum((target - prediction) ** 2):
         return smooth_coefficients, smooth_prediction, True
     return coefficients, prediction, False
 
 
-def _apply_predictor(references, coefficients):
-    """The prediction (n, 3) of f32 ``coefficients`` (3, p) from the decoded ``references``, as
-    :func:`_design`'s columns would give it, without building them (the decoder's main cost).
-    Each term is an (n, 3) @ (3, 3) product: a channel-wise broadcast over rows of 3 is 3× slower."""
+def _apply_predictor(indices, layers, coefficients, smoother=None):
+    """The prediction (n, 3) of f32 ``coefficients`` (3, p) from the reference layers
+    ``indices`` of ``layers``, as :func:`_design`'s columns would give it, without building
+    the differences (the decoder's main cost): each term is a layer or a smoothed layer times
+    a (3, 3) matrix (a channel-wise broadcast over rows of 3 is 3× slower)."""
     x = coefficients.astype(np.float64)
-    r = len(references) - 1
-    weights = x[:, :r]
-    prediction = references[-1] @ (np.diag(1.0 - weights.sum(axis=1)) + x[:, r:r + 3].T)
-    prediction += x[:, r + 3]
-    for j, reference in enumerate(references[:-1]):
-        prediction += reference @ np.diag(weights[:, j])
+    r = x.shape[1] - 4
+    weights, affine, offset = x[:, :r], x[:, r:r + 3].T, x[:, r + 3]
+    last, group = indices[-1], indices[0]
+    if smoother is None:
+        prediction = layers[last] @ (np.diag(1.0 - weights.sum(axis=1)) + affine)
+        prediction += offset
+        for j, weight in zip(indices[:-1], weights.T):
+            prediction += layers[j] @ np.diag(weight)
+        return prediction
+    detail = weights[:, -1]
+    smooth = {j: np.zeros(3) for j in indices}  # the weight of each smoothed layer
+    for j, weight in zip(indices[:-1], weights[:, :-1].T):
+        smooth[j] += weight
+        smooth[last] -= weight
+    smooth[last] += detail
+    smooth[group] -= detail
+    prediction = layers[last] @ (np.diag(1.0 - detail) + affine)
+    prediction += offset
+    prediction += layers[group] @ np.diag(detail)
+    for j, weight in smooth.items():
+        prediction += smoother(j, layers[j]) @ np.diag(weight)
     return prediction
 
 
@@ -477,7 +491,7 @@ class SequenceEncoder:
         Candidates are ranked by an entropy estimate, so only the chosen one is packed.
         ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
         at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers); ``smoothed``: the predictor
-        combines smoothed references (:func:`_references`).
+        combines smoothed references (:func:`_differences`).
         """
         step = step * KEY_STEP_RATIO if fine else step
         residual = target - prediction
@@ -696,7 +710,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     if smoother is not None and not intra:
         smoother.keep_only(refs)
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
-         else _apply_predictor(_references(refs, frames, smoother if smoothed else None), coefficients))
+         else _apply_predictor(refs, frames, coefficients, smoother if smoothed else None))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
         offsets = _unpack_ints(r, 3 * len(predictor.handles)).reshape(-1, 3)
         try:

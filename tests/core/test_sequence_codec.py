@@ -62,27 +62,34 @@ def test_every_coordinate_is_within_the_dead_zone(sphere, encoder, mode, step):
     assert error.max() > 0.4 * step  # the bound is tight, not vacuous
 
 
-def test_prediction_is_its_design_columns_times_the_coefficients():
+@pytest.mark.parametrize("passes", [0, 2])
+def test_prediction_is_its_design_columns_times_the_coefficients(passes):
+    V, F = icosphere(1)
     rng = np.random.default_rng(3)
-    references = [rng.normal(size=(50, 3)) for _ in range(4)]
-    target = references[-1] + 0.3 * (references[0] - references[-1]) + 0.01 * rng.normal(size=(50, 3))
-    coefficients, prediction = sc._fit_predictor(references, target)
-    assert coefficients.shape == (3, 3 + 3 + 1) and coefficients.dtype == np.float32
+    layers = [V + 0.1 * rng.normal(size=V.shape) for _ in range(4)]
+    target = layers[-1] + 0.3 * (layers[1] - layers[-1]) + 0.01 * rng.normal(size=V.shape)
+    smoother = sc._Smoother(F, len(V), passes) if passes else None
+    indices = [0, 1, 2, 3]
+    coefficients, prediction = sc._fit_predictor(indices, layers, target, smoother)
+    assert coefficients.shape == (3, 3 + 3 + 1 + bool(passes)) and coefficients.dtype == np.float32
+    differences = sc._differences(indices, layers, smoother)
     for channel in range(3):
-        base, M = sc._design(references, channel)
-        assert np.allclose(prediction[:, channel], base + M @ coefficients[channel].astype(np.float64), atol=1e-12)
-    assert np.allclose(coefficients[:, 0], 0.3, atol=0.02)  # the first reference's weight, by construction
-    assert np.array_equal(sc._apply_predictor(references, coefficients), prediction)
+        M = sc._design(layers[-1], differences, channel)
+        expected = layers[-1][:, channel] + M @ coefficients[channel].astype(np.float64)
+        np.testing.assert_allclose(prediction[:, channel], expected, rtol=0, atol=1e-12)
+    if not passes:
+        assert np.allclose(coefficients[:, 1], 0.3, atol=0.02)  # layer 1's weight, by construction
+    np.testing.assert_array_equal(sc._apply_predictor(indices, layers, coefficients, smoother), prediction)
 
 
 def test_repeated_and_still_references_are_predicted_exactly():
     """Still layers make the predictor's columns repeat or vanish; the fit must not blow up."""
     rng = np.random.default_rng(4)
     rest, moved = rng.normal(size=(80, 3)), rng.normal(size=(80, 3))
-    references = [rest, moved, moved, rest]  # one zero column, two equal ones
-    coefficients, prediction = sc._fit_predictor(references, moved)
+    layers = [rest, moved, moved, rest]  # one zero column, two equal ones
+    coefficients, prediction = sc._fit_predictor([0, 1, 2, 3], layers, moved)
     assert np.isfinite(coefficients).all() and np.abs(prediction - moved).max() < 1e-6
-    coefficients, prediction = sc._fit_predictor([rest, rest], rest)
+    coefficients, prediction = sc._fit_predictor([0, 3], layers, rest)
     assert np.abs(prediction - rest).max() < 1e-6
 
 
