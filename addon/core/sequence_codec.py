@@ -529,14 +529,15 @@ def _estimated_bits(values, block=4096):
     values = np.asarray(values, dtype=np.int64).ravel()
     if not len(values):
         return 0.0
-    shifted = values - values.min()
-    span = int(shifted.max()) + 1
-    blocks = np.arange(len(values)) // block
-    counts = np.bincount(blocks * span + shifted).astype(np.float64)
-    sizes = np.bincount(blocks).astype(np.float64)
-    owner = np.repeat(sizes, span)[:len(counts)]
+    low = values.min()
+    span = int(values.max() - low) + 1
+    blocks = -(-len(values) // block)
+    keys = values - low  # then each block's values in its own range of span keys
+    keys += np.repeat(np.arange(blocks, dtype=np.int64) * span, block)[:len(values)]
+    counts = np.bincount(keys, minlength=blocks * span).reshape(blocks, span).astype(np.float64)
+    shares = counts / counts.sum(axis=1, keepdims=True)
     used = counts > 0
-    return float(-np.sum(counts[used] * np.log2(counts[used] / owner[used])))
+    return float(-np.sum(counts[used] * np.log2(shares[used])))
 
 
 def _is_intra(k, header):

@@ -439,3 +439,13 @@ def test_a_smoothed_layer_in_a_stream_without_smoothing_is_refused(sphere, encod
         sc.decode_sequence(flagged)
     with pytest.raises(ValueError, match="smoothing must be between 0 and 64"):
         encoder.encode(wobble(sphere[0], layers=2), 1e-3, smoothing=65)
+
+
+def test_estimated_bits_is_each_blocks_empirical_entropy():
+    assert sc._estimated_bits([0, 0, 1, 1], block=4) == 4.0  # 4 values × 1 bit
+    assert sc._estimated_bits([5, 5, 5, 5, -3, 2, -3, 2], block=4) == 4.0  # a constant block costs nothing
+    assert sc._estimated_bits([7, 7, 7], block=2) == 0.0 and sc._estimated_bits([]) == 0.0
+    values = np.random.default_rng(6).integers(-40, 40, size=10_000)
+    blocks = [values[i:i + 4096] for i in range(0, len(values), 4096)]
+    expected = sum(-np.sum(c * np.log2(c / len(b))) for b in blocks for c in [np.unique(b, return_counts=True)[1]])
+    assert np.isclose(sc._estimated_bits(values), expected, rtol=1e-12)
