@@ -11,9 +11,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
-from .topology import edge_table
+from .topology import vertex_adjacency
 from .trust_region import minimize_on_spheres
 
 SHARE = 0.99  # the hot triangles: the fewest that hold this share of the energy
@@ -46,9 +45,7 @@ def hot_region(energy, S, rings=RINGS, share=SHARE, max_region=MAX_REGION):
     hot_count = int(np.searchsorted(np.cumsum(values[order]), share * values.sum())) + 1
     movable = np.zeros(n, dtype=bool)
     movable[F[order[:hot_count]].ravel()] = True
-    edges = edge_table(F).edges
-    adjacency = sp.csr_matrix((np.ones(2 * len(edges)), (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
-                              shape=(n, n))
+    adjacency = vertex_adjacency(n, F)
     for _ in range(rings):
         movable |= adjacency @ movable.astype(np.float64) > 0
     return movable, np.flatnonzero(movable[F].any(axis=1)), hot_count

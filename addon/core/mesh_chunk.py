@@ -19,11 +19,11 @@ import math
 import struct
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee, shortest_path
 
 from . import varint
 from .owv_stream import OwvError, Reader
+from .topology import vertex_adjacency
 
 UV_BITS = 12
 _IDENTITY, _TRAVERSAL = 0, 1  # vertex order kinds
@@ -49,9 +49,7 @@ def _unpack(reader, count):
 
 
 def _traversal(n, F):
-    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    graph = sp.csr_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n))
-    return reverse_cuthill_mckee((graph + graph.T).tocsr(), symmetric_mode=True).astype(np.int64)
+    return reverse_cuthill_mckee(vertex_adjacency(n, F), symmetric_mode=True).astype(np.int64)
 
 
 def canonical_faces(F):
@@ -67,8 +65,7 @@ class _LevelPredictor:
     level 0 (predicted by 0, as the first vertex is)."""
 
     def __init__(self, n, F, root):
-        E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-        graph = sp.csr_matrix((np.ones(2 * len(E)), (np.r_[E[:, 0], E[:, 1]], np.r_[E[:, 1], E[:, 0]])), shape=(n, n))
+        graph = vertex_adjacency(n, F)
         distance = shortest_path(graph, unweighted=True, indices=root) if n else np.zeros(0)
         self.level = np.where(np.isfinite(distance), distance, 0).astype(np.int64)
         self.by_level = np.argsort(self.level, kind="stable")

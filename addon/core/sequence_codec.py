@@ -44,6 +44,7 @@ from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
+from .topology import vertex_adjacency
 from .wavelet_network import farthest_points
 
 MODES = ("intra", "inter")
@@ -197,9 +198,7 @@ class _Smoother:
     """
 
     def __init__(self, faces, n, passes):
-        E = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-        A = sp.csr_matrix((np.ones(2 * len(E)), (np.r_[E[:, 0], E[:, 1]], np.r_[E[:, 1], E[:, 0]])), shape=(n, n))
-        A.data[:] = 1.0  # each edge once, whichever faces share it
+        A = vertex_adjacency(n, faces)
         degree = np.asarray(A.sum(axis=1)).ravel()
         isolated = degree == 0  # a vertex with no edge keeps its value
         self.average = (sp.diags(1.0 / np.where(isolated, 1.0, degree)) @ A + sp.diags(isolated.astype(np.float64))).tocsr()

@@ -66,6 +66,15 @@ def edge_table(F):
     )
 
 
+def vertex_adjacency(n, F):
+    """Vertex adjacency of ``F`` (m, 3) over ``n`` vertices: (n, n) CSR, 1.0 for each pair of
+    vertices sharing an edge (once, whichever faces share it), indices sorted."""
+    H = half_edges(F)
+    A = sp.csr_matrix((np.ones(2 * len(H)), (np.r_[H[:, 0], H[:, 1]], np.r_[H[:, 1], H[:, 0]])), shape=(n, n))
+    A.data[:] = 1.0
+    return A
+
+
 def component_labels(n, F):
     """Connected components of the vertices used by ``F``.
 

@@ -48,3 +48,11 @@ def test_components_ignore_unreferenced_vertices():
     count, labels = topology.component_labels(len(V) + 1, F)
     assert count == 2
     assert labels[0] != labels[4]
+
+
+def test_vertex_adjacency_counts_each_shared_edge_once():
+    V, F = shapes.tetrahedron()
+    A = topology.vertex_adjacency(len(V) + 1, F)  # one vertex no face uses
+    expected = np.ones((4, 4)) - np.eye(4)
+    assert np.array_equal(A.toarray()[:4, :4], expected)
+    assert A[4].nnz == 0 and A.has_sorted_indices
