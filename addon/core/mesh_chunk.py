@@ -7,7 +7,7 @@ cheaper than the input order, sends the traversal as index differences, rotates 
 to start at its smallest index, sorts the faces and then walks the faces sharing a first
 corner along its fan, and sends the first corners' differences and the other corners' offsets
 from the first, with a second-corner offset of 0 meaning "the previous face's third corner"
-(half the faces; cactus 14.0 → 12.5 KB). Positions are 12-bit ``(u, v)``, sent either as
+(half the faces; cactus 14.0 → 12.5 KB). Positions are ``bits``-bit ``(u, v)``, sent either as
 differences along the same traversal or, usually cheaper (cactus 13.5 → 9.2 KB), as residuals
 of a prediction across breadth-first levels of the mesh: a vertex of level ``L ≥ 2`` is
 predicted by ``2·p₁ − p₂``, with ``p₁`` the rounded mean of its level ``L − 1`` neighbours and
@@ -25,7 +25,8 @@ from . import varint
 from .owv_stream import OwvError, Reader
 from .topology import vertex_adjacency
 
-UV_BITS = 12
+UV_BITS = 12  # single-mesh streams: 1/16 pixel at 257², where the encoder measures at the exact positions
+SUBPIXEL_BITS = 2  # sequence streams: a quarter pixel, the image side's bits + 2 (see uv_bits_for)
 _IDENTITY, _TRAVERSAL = 0, 1  # vertex order kinds
 _STEPS, _LEVELS = 0, 1  # position kinds
 
@@ -34,6 +35,16 @@ def max_levels(n):
     """Breadth-first levels a decoder walks one by one at most (a long strip would be a loop
     over vertices): thin shapes past it send their positions as traversal steps instead."""
     return 1000 + 8 * math.isqrt(n)
+
+
+def uv_bits_for(size):
+    """Bits per unfolded coordinate that resolve a quarter of a pixel of a ``size``² image.
+
+    For encoders whose read-back uses the decoded positions (sequence streams): finer positions
+    cost more than the per-vertex residuals they save (cactus at 129², 12 → 9 bits: 3.48 → 3.17
+    bpvf at Draco 8-bit's psnr; 8 bits: 3.13, but 4.88 → 4.92 at 10-bit's).
+    """
+    return max(size - 2, 1).bit_length() + SUBPIXEL_BITS
 
 
 def _pack(values):
@@ -167,14 +178,17 @@ def _positions(order, F, q):
     return positions
 
 
-def encode_mesh(F, UV):
-    """Payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2).
-    The vertex order is the one whose connectivity costs less; positions follow it."""
+def encode_mesh(F, UV, bits=UV_BITS):
+    """Payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2)
+    quantized to ``bits`` (1–16) per coordinate. The vertex order is the one whose
+    connectivity costs less; positions follow it."""
     F = np.asarray(F, dtype=np.int64)
     n = len(UV)
     if len(F) > 2 * n:
         raise ValueError(f"{len(F)} faces over {n} vertices: a genus-0 surface has fewer than 2 per vertex")
-    q = np.rint((np.clip(UV, -1, 1) + 1) * 0.5 * (2 ** UV_BITS - 1)).astype(np.int64)
+    if not 1 <= bits <= 16:
+        raise ValueError(f"unfolded positions take 1 to 16 bits per coordinate, not {bits}")
+    q = np.rint((np.clip(UV, -1, 1) + 1) * 0.5 * (2 ** bits - 1)).astype(np.int64)
     order = np.arange(n)
     connectivity = _connectivity(_IDENTITY, order, F)
     if len(F):
@@ -182,7 +196,7 @@ def encode_mesh(F, UV):
         walked = _connectivity(_TRAVERSAL, traversal, F)
         if len(walked) < len(connectivity):
             order, connectivity = traversal, walked
-    return struct.pack("<IIB", n, len(F), UV_BITS) + connectivity + _positions(order, F, q)
+    return struct.pack("<IIB", n, len(F), bits) + connectivity + _positions(order, F, q)
 
 
 def decode_mesh(payload, vertices):

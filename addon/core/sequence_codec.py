@@ -373,7 +373,7 @@ class SequenceEncoder:
         check_image_size(size)
         self.B = B.tocsr()
         self.lay = wavelet_codec.layout(size, wavelet, levels)
-        self.mesh_payload = mesh_chunk.encode_mesh(np.asarray(F, dtype=np.int64), uv)
+        self.mesh_payload = mesh_chunk.encode_mesh(np.asarray(F, dtype=np.int64), uv, mesh_chunk.uv_bits_for(size))
         self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
         self.size = size

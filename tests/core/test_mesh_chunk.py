@@ -1,4 +1,4 @@
-"""The compact MESH chunk: exact connectivity (up to face order and rotation) and 12-bit positions."""
+"""The compact MESH chunk: exact connectivity (up to face order and rotation) and quantized positions."""
 
 import numpy as np
 import pytest
@@ -26,6 +26,30 @@ def test_round_trip_keeps_vertex_order_and_oriented_triangles(shuffle):
     F_out, UV_out = decode_mesh(encode_mesh(F, UV), len(UV))
     np.testing.assert_array_equal(canonical_faces(F_out), canonical_faces(F))
     assert np.abs(UV_out - UV).max() <= 1.0 / (2 ** mesh_chunk.UV_BITS - 1) + 1e-12
+
+
+@pytest.mark.parametrize("bits", [1, 9, 16])
+def test_positions_round_to_the_requested_bits(bits):
+    F, UV = mesh(False)
+    payload = encode_mesh(F, UV, bits)
+    _, UV_out = decode_mesh(payload, len(UV))
+    assert np.abs(UV_out - UV).max() <= 1.0 / (2 ** bits - 1) + 1e-12
+    assert len(np.unique(UV_out)) <= 2 ** bits
+    if bits < 16:
+        assert len(payload) < len(encode_mesh(F, UV, bits + 4))
+
+
+@pytest.mark.parametrize("bits", [0, 17])
+def test_refuses_position_bits_outside_1_to_16(bits):
+    F, UV = mesh(False)
+    with pytest.raises(ValueError, match="1 to 16 bits"):
+        encode_mesh(F, UV, bits)
+
+
+@pytest.mark.parametrize("size", [3, 65, 129, 257, 4097])
+def test_sequence_positions_resolve_about_a_quarter_pixel(size):
+    levels = 2 ** mesh_chunk.uv_bits_for(size)
+    assert 4 * (size - 1) <= levels < 8 * (size - 1)
 
 
 def test_canonical_faces_keep_orientation():

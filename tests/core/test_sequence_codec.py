@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
+from addon.core import mesh_chunk
 from addon.core import sequence_codec as sc
+from addon.core.bake import readback_matrix_uv
 from addon.core.close_holes import close_holes, fill_matrix
 from addon.core.mesh_chunk import canonical_faces
 from addon.core.metrics import sequence_errors
@@ -40,6 +42,14 @@ def test_image_size_grows_with_the_vertex_count():
     assert sc.image_size_for(100) == 33
     assert sc.image_size_for(2904) == 65  # DESIGN: a 2,904-vertex mesh is about 65²
     assert sc.image_size_for(5261) == 129
+
+
+def test_unfolded_positions_are_sent_at_a_quarter_pixel_and_read_back_as_decoded(sphere, encoder):
+    frames = wobble(sphere[0], layers=2)
+    decoded = sc.decode_sequence(encoder.encode(frames, 1e-3).data)
+    levels = 2 ** mesh_chunk.uv_bits_for(33) - 1  # 255 levels across the 32 pixels of a 33² image
+    assert np.allclose(np.rint((decoded.uv + 1) / 2 * levels), (decoded.uv + 1) / 2 * levels, atol=1e-9)
+    np.testing.assert_array_equal(encoder.R.toarray(), readback_matrix_uv(decoded.uv, 33).toarray())
 
 
 def test_decoder_reproduces_the_encoders_layers_exactly(sphere, encoder):
