@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from . import compress, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
+from . import compress, huffman, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
 from .bake import readback_matrix_uv
 from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
@@ -145,12 +145,16 @@ def is_sequence_stream(data):
 # --- ints ↔ bytes --------------------------------------------------------------------------
 
 _RICE = 0x10  # kind byte of a Rice-coded block; 1, 2, 4 are LZMA blocks of that integer width
+_TRIPLES = 0x20  # kind byte of a block of Huffman-coded triples (format version 6)
+_GROUP, _RADIUS = 3, 1  # values per Huffman symbol, and the largest magnitude it spells out
+_ESCAPE = (2 * _RADIUS + 1) ** _GROUP  # the symbol of a triple with a larger value (27)
 
 
-def _pack_ints(values):
-    """Signed ints (k,) → kind byte, u32 length, then either raw LZMA2 of the narrowest
-    little-endian array or a Rice code of the zigzagged values, whichever is smaller."""
-    values = np.asarray(values, dtype=np.int64)
+def _pack_ints(values, huffman_blocks=True):
+    """Signed ints (k,) → kind byte, u32 length, then whichever is smallest: raw LZMA2 of the
+    narrowest little-endian array, a Rice code of the zigzagged values, or (``huffman_blocks``,
+    k a multiple of 3) a Huffman code of the triples (:func:`_pack_huffman`)."""
+    values = np.asarray(values, dtype=np.int64).ravel()
     peak = int(np.abs(values).max()) if values.size else 0
     width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
     if peak >= 2 ** 31:
@@ -160,13 +164,64 @@ def _pack_ints(values):
     k, bits = rice.best_k(zigzagged)
     if bits // 8 + 7 < len(packed):  # 5 header bytes and up to 2 bytes of padding bound the Rice block
         width, packed = _RICE, rice.encode(zigzagged, k)
+    # a Huffman block spends at least a bit per triple, its code lengths and its bit count
+    if huffman_blocks and values.size % _GROUP == 0 and values.size / _GROUP / 8 + 18 < len(packed):
+        coded = _pack_huffman(values)
+        if len(coded) < len(packed):
+            width, packed = _TRIPLES, coded
     return struct.pack("<BI", width, len(packed)) + packed
 
 
-def _unpack_ints(reader, count):
+def _pack_huffman(values):
+    """Each triple of consecutive values (a vertex's or coefficient's x, y, z) as one
+    canonical Huffman symbol: the 27 triples of values in −1…1, and an escape whose triples
+    follow as an integer block of their own.
+
+    LZMA's fast-adapting bit models and Rice's whole bits both stay far above the entropy of
+    quantized residuals; a static code over whole triples comes within a few percent of it
+    (elastic cow's vertex residuals at Draco 8-bit's psnr: order-0 entropy 32.6 KB, LZMA
+    42.5 KB, triples 33.8 KB; a radius of 2, or single values within ±7, gained < 0.2 % at
+    finer steps). Layout: 14 bytes of 4-bit code lengths (two symbols per byte, high nibble
+    first), u32 bit count, the codes (MSB first, zero-padded to a byte), the escaped triples'
+    block."""
+    base = 2 * _RADIUS + 1
+    t = values.reshape(-1, _GROUP)
+    escaped = (np.abs(t) > _RADIUS).any(axis=1)
+    digits = np.where(escaped[:, None], 0, t + _RADIUS)
+    symbols = np.where(escaped, _ESCAPE, digits @ base ** np.arange(_GROUP - 1, -1, -1))
+    lengths = huffman.code_lengths(np.bincount(symbols, minlength=_ESCAPE + 1))  # 28: whole bytes of nibbles
+    bit_count, codes = huffman.encode(symbols, lengths)
+    table = (lengths[0::2] << 4 | lengths[1::2]).astype(np.uint8).tobytes()
+    return table + struct.pack("<I", bit_count) + codes + _pack_ints(t[escaped], huffman_blocks=False)
+
+
+def _unpack_huffman(blob, count, what):
+    if count % _GROUP:
+        raise OwvError(f"{what} chunk has a Huffman block of triples for {count} values")
+    base = 2 * _RADIUS + 1
+    r = Reader(blob, what)
+    table = np.frombuffer(r.take((_ESCAPE + 2) // 2), dtype=np.uint8).astype(np.int64)
+    lengths = np.stack([table >> 4, table & 15], axis=1).ravel()
+    (bit_count,) = r.unpack("<I")
+    try:
+        symbols = huffman.decode(r.take((bit_count + 7) // 8), bit_count, count // _GROUP, lengths)
+    except ValueError as error:
+        raise OwvError(f"{what} chunk: {error}") from None
+    t = symbols[:, None] // base ** np.arange(_GROUP - 1, -1, -1) % base - _RADIUS
+    escaped = symbols == _ESCAPE
+    t[escaped] = _unpack_ints(r, _GROUP * int(escaped.sum()), huffman_blocks=False).reshape(-1, _GROUP)
+    if r.offset != len(blob):
+        raise OwvError(f"{what} chunk has {len(blob) - r.offset} bytes after a Huffman block")
+    return t.ravel()
+
+
+def _unpack_ints(reader, count, huffman_blocks=True):
+    """Inverse of :func:`_pack_ints` for ``count`` values (no Huffman block inside another)."""
     (width,) = reader.unpack("<B")
-    if width not in (1, 2, 4, _RICE):
+    if width not in (1, 2, 4, _RICE) + ((_TRIPLES,) if huffman_blocks else ()):
         raise OwvError(f"{reader.what} chunk has an integer block of unknown kind {width}")
+    if width == _TRIPLES:
+        return _unpack_huffman(reader.blob(), count, reader.what)
     try:
         if width == _RICE:
             return varint.unzigzag(rice.decode(reader.blob(), count))

@@ -217,11 +217,35 @@ def test_a_forged_header_is_refused_before_allocating(sphere, encoder):
     (np.random.default_rng(5).laplace(0, 1.5, 4000).round(), sc._RICE),  # noise-like residuals
     (np.zeros(4000), 1),  # runs: LZMA wins
     (np.repeat([3, -700, 12], 500), 2),
+    (np.random.default_rng(5).laplace(0, 0.4, 4002).round(), 0x20),  # mostly −1, 0, 1: whole triples
+    (np.r_[np.random.default_rng(6).laplace(0, 0.4, 2997).round(), [40, -300, 2]], 0x20),  # escapes
 ])
 def test_integer_blocks_pick_the_smaller_coder_and_round_trip(values, kind):
     block = sc._pack_ints(values.astype(np.int64))
     assert block[0] == kind
     np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values)), values)
+
+
+def test_hostile_huffman_blocks_are_refused():
+    values = np.random.default_rng(7).laplace(0, 0.4, 3000).round().astype(np.int64)
+    values[:3] = [9, 0, 0]  # one escaped triple
+    block = sc._pack_ints(values)
+    assert block[0] == sc._TRIPLES
+    with pytest.raises(OwvError, match="triples for 2999"):
+        sc._unpack_ints(sc.Reader(block, "test"), 2999)
+    with pytest.raises(OwvError, match="Huffman"):
+        sc._unpack_ints(sc.Reader(block, "test"), 3003)
+    head = 5 + 14  # kind, length, code lengths
+    lying = bytearray(block)
+    lying[head:head + 4] = (2 ** 32 - 1).to_bytes(4, "little")  # a bit count far past the block
+    with pytest.raises(OwvError, match="too short"):
+        sc._unpack_ints(sc.Reader(bytes(lying), "test"), 3000)
+    codes_end = head + 4 + (int.from_bytes(block[head:head + 4], "little") + 7) // 8
+    inner = sc._pack_huffman(np.array([9, 0, 0]))  # the escaped triple as triples again: never nested
+    nested = bytearray(block[:codes_end] + bytes([0x20]) + len(inner).to_bytes(4, "little") + inner)
+    nested[1:5] = (len(nested) - 5).to_bytes(4, "little")
+    with pytest.raises(OwvError, match="unknown kind 32"):
+        sc._unpack_ints(sc.Reader(bytes(nested), "test"), 3000)
 
 
 def test_model_coded_layers_are_regenerated_by_the_decoder(sphere, encoder):

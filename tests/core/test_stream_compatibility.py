@@ -1,6 +1,6 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format versions 4 and 5 and are never rewritten to
+The files in ``streams/`` were written at format versions 4, 5 and 6 and are never rewritten to
 make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
 steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
 decoder's arithmetic changed, and streams users already have would decode differently. Only a
@@ -22,7 +22,7 @@ from tests.core.test_sequence_codec import wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6"}  # the version 4 files kept their first names
 
 
 def still(version):
@@ -34,8 +34,9 @@ def moving(version):
 
 
 # FRAM flags of the golden sequence streams: intra at the fine step (9); handles and an image
-# layer (6), on smoothed references (22); linear only (0), on smoothed references (16).
-MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16]}
+# layer (6), on smoothed references (22); linear only (0), on smoothed references (16). In the
+# version 6 stream layer 1's vertex residuals are a block of Huffman-coded triples.
+MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16]}
 
 
 def _decoded_still(data):
