@@ -84,7 +84,8 @@ def decode(data, bit_count, count, lengths):
     fill exactly ``bit_count`` bits of ``data``."""
     lengths = np.asarray(lengths, dtype=np.int64)
     codes = canonical_codes(lengths)
-    if bit_count > 8 * len(data) or len(data) != (bit_count + 7) // 8 or not count <= bit_count <= MAX_LENGTH * count:
+    if (len(data) != (bit_count + 7) // 8 or not count <= bit_count <= MAX_LENGTH * count
+            or bit_count >= 1 << 30):  # positions plus a code length stay within int32
         raise ValueError(f"a Huffman block of {len(data)} bytes cannot hold {count} codes in {bit_count} bits")
     if count == 0:
         return np.zeros(0, dtype=np.int64)
@@ -97,16 +98,18 @@ def decode(data, bit_count, count, lengths):
         table_symbol[first:first + (1 << shift)] = symbol
     padded = np.zeros(len(data) + 3, dtype=np.int32)
     padded[:len(data)] = np.frombuffer(data, dtype=np.uint8)
-    position = np.arange(bit_count, dtype=np.int64)
+    position = np.arange(bit_count, dtype=np.int32)  # int32 throughout: about 30 bytes per bit at the peak
     byte = position >> 3
-    three = (padded[byte] << 16) | (padded[byte + 1] << 8) | padded[byte + 2]
-    window = (three >> (9 - (position & 7))) & ((1 << MAX_LENGTH) - 1)
+    window = (((padded[byte] << 16) | (padded[byte + 1] << 8) | padded[byte + 2]) >> (9 - (position & 7))) \
+        & ((1 << MAX_LENGTH) - 1)
+    del byte
     size = table_size[window]
     # The next code's start after a code at each bit (bit_count: the end; bit_count + 1: no
     # valid code there). Doubling: after round r, jump = next applied 2^r times.
-    jump = np.where(size > 0, position + size, bit_count + 1)
-    jump = np.minimum(jump, bit_count + 1)
-    jump = np.concatenate([jump, [bit_count + 1, bit_count + 1]]).astype(np.int32)
+    jump = np.empty(bit_count + 2, dtype=np.int32)
+    jump[:bit_count] = np.where(size > 0, np.minimum(position + size, bit_count + 1), bit_count + 1)
+    jump[bit_count:] = bit_count + 1
+    del position
     starts = np.zeros(1, dtype=np.int32)
     while len(starts) < count:
         starts = np.concatenate([starts, jump[starts]])
