@@ -12,9 +12,9 @@ from addon.core.geometry_image import bake_geometry_image
 from addon.core.laplacian_editing import LaplacianEditor
 from addon.core.model_layers import DeformModel
 from addon.core.octahedral import sphere_to_square
-from addon.core.owv_stream import OwvError
+from addon.core.owv_stream import OwvError, Reader
 from addon.core.sequence import sequence_encoder
-from addon.core.sequence_codec import decode_sequence
+from addon.core.sequence_codec import _HANDLES, _IMAGE, decode_sequence
 
 NAME = "fuzz"
 DESCRIPTION = ("decoder robustness: mutated mesh and sequence streams (truncation, bit flips, resealed edits, "
@@ -76,6 +76,37 @@ def bending_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 1e-3).data
 
 
+def triples_stream():
+    """Four layers of the 642-vertex sphere squashed and twisted a little more each time, at a
+    step whose residuals are mostly −1, 0, 1: its layers hold Huffman-coded triples."""
+    _, F, S = _ellipsoid()
+    for _ in range(3):
+        S, F = _subdivided(S, F)
+    frames = []
+    for k in range(4):
+        angle = 0.2 * k * S[:, 2]
+        x, y = np.cos(angle) * S[:, 0] - np.sin(angle) * S[:, 1], np.sin(angle) * S[:, 0] + np.cos(angle) * S[:, 1]
+        frames.append(np.column_stack([x * (1 + 0.07 * k), y, S[:, 2] * (1 - 0.05 * k)]))
+    return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 1e-2, handle_fraction=0.0).data
+
+
+def integer_block_kinds(data):
+    """The kind byte of every integer block of a sequence stream's FRAM chunks, in order."""
+    kinds = []
+    for kind, payload, _ in owv_stream.read_chunks(data):
+        if kind != "FRAM":
+            continue
+        r = Reader(payload, "FRAM")
+        _, flags, p = r.unpack("<IBB")
+        r.take(12 * p)
+        for present, skip in ((flags & _HANDLES, 0), (flags & _IMAGE, 4), (True, 0)):
+            if present:
+                r.take(skip)
+                kinds.append(r.unpack("<B")[0])
+                r.blob()
+    return kinds
+
+
 def reseal(blob):
     """``blob`` with every complete chunk's CRC recomputed, so an edit reaches the field checks."""
     out, offset = bytearray(blob[:6]), 6
@@ -127,7 +158,8 @@ def run(args):
     tables = []
     seeds = (("mesh", ellipsoid_stream(), compress.decode, "HEAD", total),
              ("sequence", sequence_stream(), decode_sequence, "SEQH", total),
-             ("handle-predicted sequence", bending_stream(), decode_sequence, "SEQH", total // 5))  # Laplacian solves
+             ("handle-predicted sequence", bending_stream(), decode_sequence, "SEQH", total // 5),  # Laplacian solves
+             ("Huffman-coded sequence", triples_stream(), decode_sequence, "SEQH", total // 2))
     for name, data, decode, header, count in seeds:
         rng = np.random.default_rng(12_345)
         stats = {}

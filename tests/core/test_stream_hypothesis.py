@@ -7,7 +7,7 @@ from datetime import timedelta
 import numpy as np
 import pytest
 
-from addon.core import compress, owv_stream
+from addon.core import compress, owv_stream, sequence_codec
 from addon.core.owv_stream import OwvError
 from addon.core.sequence_codec import decode_sequence
 from headless.bench import fuzz
@@ -16,7 +16,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
 STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH"),
-           "handles": (fuzz.bending_stream, "SEQH")}
+           "handles": (fuzz.bending_stream, "SEQH"), "triples": (fuzz.triples_stream, "SEQH")}
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -89,7 +89,15 @@ def test_handle_predicted_sequences_are_refused_or_decoded(candidate):
     _check_sequence(candidate)
 
 
+@FUZZ
+@given(mutated("triples"))
+def test_sequences_with_huffman_blocks_are_refused_or_decoded(candidate):
+    _check_sequence(candidate)
+
+
 def test_the_unmutated_streams_decode():
     assert compress.decode(stream("mesh")).header.size == 65
     assert len(decode_sequence(stream("sequence")).frames) == 6
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("handles"))][:3] == ["SEQH", "MESH", "HNDL"]
+    assert fuzz.integer_block_kinds(stream("triples")).count(sequence_codec._TRIPLES) >= 2
+    assert len(decode_sequence(stream("triples")).frames) == 4
