@@ -36,7 +36,10 @@ TEST_FUNCTIONS = (
 )
 
 
-def network_rows(units=15):
+CONVERGED = 1500  # Levenberg–Marquardt iterations for the trained-to-convergence comparison
+
+
+def network_rows(units=15, iterations=60):
     rng = np.random.default_rng(0)
     rows, wins = [], 0
     for name, dim, (lo, hi), f in TEST_FUNCTIONS:
@@ -47,7 +50,7 @@ def network_rows(units=15):
         errors = {}
         for label, families in [("multi-library", FAMILIES)] + [(fam, (fam,)) for fam in FAMILIES] + [
                 ("Gaussian RBF", ("gaussian",))]:
-            network = fit_network(X, Y, units=units, families=families)
+            network = fit_network(X, Y, units=units, families=families, iterations=iterations)
             errors[label] = float(np.sqrt(np.mean((network(Xt)[:, 0] - Yt) ** 2)))
             if label == "multi-library":
                 table2 = ", ".join(f"{k} {v}" for k, v in network.report["units_per_family"].items() if v)
@@ -175,11 +178,16 @@ def morph_rows(args, poses=(3, 5, 9, 12)):
 
 
 def run(args):
-    rows, wins = network_rows()
-    tables = [{"title": f"Wavelet networks, 15 hidden units each, test-grid RMS error (multi-library lowest on "
-                        f"{wins} of {len(rows)})",
-               "columns": ["function", "units", "multi-library", "best single family", "its error", "Gaussian RBF",
-                           "units per family (Table 2)", "training s", "multi-library lowest"], "rows": rows}]
+    columns = ["function", "units", "multi-library", "best single family", "its error", "Gaussian RBF",
+               "units per family (Table 2)", "training s", "multi-library lowest"]
+    tables = []
+    for iterations, how in ((60, "the default 60 Levenberg–Marquardt iterations"),
+                            (CONVERGED, f"trained to convergence ({CONVERGED} iterations at most)")):
+        if iterations == CONVERGED and args.quick:
+            continue
+        rows, wins = network_rows(iterations=iterations)
+        tables.append({"title": f"Wavelet networks, 15 hidden units each, {how}, test-grid RMS error "
+                                f"(multi-library lowest on {wins} of {len(rows)})", "columns": columns, "rows": rows})
     tables += ground_truth_tables(args)
     tables.append({"title": "Mode 2: cactus pose 0 morphed onto a 65² remesh of pose k (105 feature pairs: "
                             "farthest-point vertices and the remesh vertices nearest their true positions)",
