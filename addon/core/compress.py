@@ -158,7 +158,7 @@ def decode(data, layer=None, all_layers=False):
     snapshots, layers = [], 0
     for kind, payload, _ in chunks[1:]:
         if kind == "MESH":
-            faces, uv = mesh_chunk.decode_mesh(payload, header.vertices)
+            faces, uv = mesh_chunk.decode_mesh(payload, header.vertices, owv_stream.version_of(data))
         elif kind == "LAYR":
             if layer is not None and layers > layer:
                 break

@@ -1,13 +1,16 @@
 """The ``MESH`` chunk: connectivity and each vertex's unfolded square position, compactly.
 
 Vertex indices keep the input's order (decoders must give vertices back as they came); faces
-may come back in another order and rotated, with their orientation kept. The coder renumbers
+may come back in another order and rotated, with their orientation kept. A closed genus-0 mesh
+(every sequence's, and most self-contained streams') goes as Edgebreaker symbols
+(``core/edgebreaker.py``, format version 7) plus the walk's vertex order as index differences
+(cactus 21.0 → 9.4 KB, elastic cow 7.7 → 3.3 KB). Other meshes use the fan coder, which renumbers
 vertices along a traversal that keeps neighbours close (reverse Cuthill–McKee) when that is
-cheaper than the input order, sends the traversal as index differences, rotates every face
-to start at its smallest index, sorts the faces and then walks the faces sharing a first
-corner along its fan, and sends the first corners' differences and the other corners' offsets
-from the first, with a second-corner offset of 0 meaning "the previous face's third corner"
-(half the faces; cactus 14.0 → 12.5 KB). Positions are ``bits``-bit ``(u, v)``, sent either as
+cheaper than the input order, sends the traversal as index differences, rotates every face to
+start at its smallest index, sorts the faces and then walks the faces sharing a first corner
+along its fan, and sends the first corners' differences and the other corners' offsets from the
+first, with a second-corner offset of 0 meaning "the previous face's third corner" (half the
+faces). The encoder keeps the smallest. Positions are ``bits``-bit ``(u, v)``, sent either as
 differences along the same traversal or, usually cheaper (cactus 13.5 → 9.2 KB), as residuals
 of a prediction across breadth-first levels of the mesh: a vertex of level ``L ≥ 2`` is
 predicted by ``2·p₁ − p₂``, with ``p₁`` the rounded mean of its level ``L − 1`` neighbours and
@@ -21,13 +24,16 @@ import struct
 import numpy as np
 from scipy.sparse.csgraph import reverse_cuthill_mckee, shortest_path
 
-from . import varint
-from .owv_stream import OwvError, Reader
+from . import edgebreaker, varint
+from .owv_stream import VERSION, OwvError, Reader
 from .topology import vertex_adjacency
 
 UV_BITS = 12  # single-mesh streams: 1/16 pixel at 257², where the encoder measures at the exact positions
 SUBPIXEL_BITS = 2  # sequence streams: a quarter pixel, the image side's bits + 2 (see uv_bits_for)
-_IDENTITY, _TRAVERSAL = 0, 1  # vertex order kinds
+_IDENTITY, _TRAVERSAL, _EDGEBREAKER = 0, 1, 2  # vertex order kinds (Edgebreaker: version 7)
+# A walk decodes one Python step per triangle (about 1.2 µs): up to 2^19 vertices that is at most
+# about 1.2 s, and larger meshes use the vectorized fan coder, so no small stream can ask for more.
+MAX_WALKED_VERTICES = 1 << 19
 _STEPS, _LEVELS = 0, 1  # position kinds
 
 
@@ -156,14 +162,31 @@ def fan_chains(faces, n):
     return faces[order], depth[order] > 0
 
 
+def _walk(order):
+    return _pack(np.diff(order, prepend=0))
+
+
 def _connectivity(kind, order, F):
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))
     faces, follows = fan_chains(canonical_faces(rank[F]), len(order))
     first = np.diff(faces[:, 0], prepend=0)
     second = np.where(follows, 0, faces[:, 1] - faces[:, 0])  # 0: the previous face's third corner
-    walk = _pack(np.diff(order, prepend=0)) if kind == _TRAVERSAL else b""
+    walk = _walk(order) if kind == _TRAVERSAL else b""
     return struct.pack("<B", kind) + walk + _pack(first) + _pack(second) + _pack(faces[:, 2] - faces[:, 0])
+
+
+def _edgebreaker(F, n):
+    """``(order, connectivity)`` of the Edgebreaker kind, or None when ``F`` is not a closed
+    genus-0 mesh over every vertex, is too large to walk, or (defensively) would decode to other faces."""
+    walked = edgebreaker.encode_connectivity(F, n) if n <= MAX_WALKED_VERTICES else None
+    if walked is None:
+        return None
+    symbols, order = walked
+    faces = order[edgebreaker.decode_connectivity(symbols, n)]
+    if not np.array_equal(canonical_faces(faces), canonical_faces(F)):
+        return None
+    return order, struct.pack("<B", _EDGEBREAKER) + _walk(order) + _pack(symbols)
 
 
 def _positions(order, F, q):
@@ -180,8 +203,8 @@ def _positions(order, F, q):
 
 def encode_mesh(F, UV, bits=UV_BITS):
     """Payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2)
-    quantized to ``bits`` (1–16) per coordinate. The vertex order is the one whose
-    connectivity costs less; positions follow it."""
+    quantized to ``bits`` (1–16) per coordinate: the smallest of the Edgebreaker and fan codings,
+    positions following each one's vertex order."""
     F = np.asarray(F, dtype=np.int64)
     n = len(UV)
     if len(F) > 2 * n:
@@ -189,32 +212,20 @@ def encode_mesh(F, UV, bits=UV_BITS):
     if not 1 <= bits <= 16:
         raise ValueError(f"unfolded positions take 1 to 16 bits per coordinate, not {bits}")
     q = np.rint((np.clip(UV, -1, 1) + 1) * 0.5 * (2 ** bits - 1)).astype(np.int64)
-    order = np.arange(n)
-    connectivity = _connectivity(_IDENTITY, order, F)
+    identity = np.arange(n)
+    candidates = [(identity, _connectivity(_IDENTITY, identity, F))]
     if len(F):
         traversal = _traversal(n, F)
-        walked = _connectivity(_TRAVERSAL, traversal, F)
-        if len(walked) < len(connectivity):
-            order, connectivity = traversal, walked
-    return struct.pack("<IIB", n, len(F), bits) + connectivity + _positions(order, F, q)
+        candidates.append((traversal, _connectivity(_TRAVERSAL, traversal, F)))
+        walked = _edgebreaker(F, n)
+        if walked is not None:
+            candidates.append(walked)
+    body = min((connectivity + _positions(order, F, q) for order, connectivity in candidates), key=len)
+    return struct.pack("<IIB", n, len(F), bits) + body
 
 
-def decode_mesh(payload, vertices):
-    """``(F, UV)`` from a payload, every field checked against the expected vertex count."""
-    r = Reader(payload, "mesh")
-    n, m, bits = r.unpack("<IIB")
-    if n != vertices or m > 2 * n or not 1 <= bits <= 16:  # genus 0, open or closed: m ≤ 2n − 4
-        raise OwvError(f"mesh chunk claims {n} vertices, {m} faces and {bits}-bit positions "
-                       f"(the header says {vertices} vertices; at most 2 faces per vertex)")
-    (kind,) = r.unpack("<B")
-    if kind == _IDENTITY:
-        order = np.arange(n)
-    elif kind == _TRAVERSAL:
-        order = np.cumsum(_unpack(r, n))
-        if n and (order.min() < 0 or order.max() >= n or np.bincount(order, minlength=n).max() != 1):
-            raise OwvError("mesh chunk's vertex traversal is not a permutation")
-    else:
-        raise OwvError(f"mesh chunk has an unknown vertex order kind {kind}")
+def _fan_faces(r, n, m):
+    """Faces (m, 3) in rank indices from the fan coder's three blobs."""
     first = np.cumsum(_unpack(r, m))
     second, third = _unpack(r, m), first + _unpack(r, m)
     follows = second == 0
@@ -226,6 +237,40 @@ def decode_mesh(payload, vertices):
         raise OwvError("mesh chunk has face indices out of range")
     if m and ((faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 2] == faces[:, 0])).any():
         raise OwvError("mesh chunk has faces that repeat a vertex")
+    return faces
+
+
+def _walked_faces(r, n, m):
+    """Faces (m, 3) in walk numbers from Edgebreaker symbols (m − 1 of them: closed genus 0 has
+    m = 2n − 4)."""
+    if n < 4 or m != 2 * n - 4 or n > MAX_WALKED_VERTICES:
+        raise OwvError(f"mesh chunk sends {m} faces over {n} vertices as a triangle walk, which needs a "
+                       f"closed genus-0 mesh (2n − 4 faces) of at most {MAX_WALKED_VERTICES:,} vertices")
+    symbols = _unpack(r, m - 1)
+    try:
+        return edgebreaker.decode_connectivity(symbols, n)
+    except ValueError as error:
+        raise OwvError(f"mesh chunk: {error}") from None
+
+
+def decode_mesh(payload, vertices, version=VERSION):
+    """``(F, UV)`` from a payload of a format ``version`` stream, every field checked against the
+    expected vertex count."""
+    r = Reader(payload, "mesh")
+    n, m, bits = r.unpack("<IIB")
+    if n != vertices or m > 2 * n or not 1 <= bits <= 16:  # genus 0, open or closed: m ≤ 2n − 4
+        raise OwvError(f"mesh chunk claims {n} vertices, {m} faces and {bits}-bit positions "
+                       f"(the header says {vertices} vertices; at most 2 faces per vertex)")
+    (kind,) = r.unpack("<B")
+    if kind == _IDENTITY:
+        order = np.arange(n)
+    elif kind == _TRAVERSAL or (kind == _EDGEBREAKER and version >= 7):
+        order = np.cumsum(_unpack(r, n))
+        if n and (order.min() < 0 or order.max() >= n or np.bincount(order, minlength=n).max() != 1):
+            raise OwvError("mesh chunk's vertex traversal is not a permutation")
+    else:
+        raise OwvError(f"mesh chunk has an unknown vertex order kind {kind} (for a version {version} stream)")
+    faces = _walked_faces(r, n, m) if kind == _EDGEBREAKER else _fan_faces(r, n, m)
     F = order[faces]
     (positions,) = r.unpack("<B")
     q = np.empty((n, 2), dtype=np.int64)

@@ -9,9 +9,10 @@ import struct
 import zlib
 
 MAGIC = b"OWV\x00"
-VERSION = 6  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
-# 5: sequence predictors on smoothed layer differences (SEQH smoothing byte); 6: Huffman-coded triples
-READABLE = (4, 5, 6)  # version 4 and 5 streams still decode exactly as they did
+VERSION = 7  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
+# 5: sequence predictors on smoothed layer differences (SEQH smoothing byte); 6: Huffman-coded triples;
+# 7: MESH connectivity as Edgebreaker symbols
+READABLE = (4, 5, 6, 7)  # version 4, 5 and 6 streams still decode exactly as they did
 MAX_CHUNK = 1 << 30
 
 

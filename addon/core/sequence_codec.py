@@ -147,7 +147,8 @@ def is_sequence_stream(data):
 _RICE = 0x10  # kind byte of a Rice-coded block; 1, 2, 4 are LZMA blocks of that integer width
 _TRIPLES = 0x20  # kind byte of a block of Huffman-coded triples (format version 6)
 _GROUP, _RADIUS = 3, 1  # values per Huffman symbol, and the largest magnitude it spells out
-_ESCAPE = (2 * _RADIUS + 1) ** _GROUP  # the symbol of a triple with a larger value (27)
+_BASE = 2 * _RADIUS + 1  # values a symbol's digit spells out
+_ESCAPE = _BASE ** _GROUP  # the symbol of a triple with a larger value (27)
 
 
 def _pack_ints(values, huffman_blocks=True):
@@ -184,11 +185,10 @@ def _pack_huffman(values):
     finer steps). Layout: 14 bytes of 4-bit code lengths (two symbols per byte, high nibble
     first), u32 bit count, the codes (MSB first, zero-padded to a byte), the escaped triples'
     block."""
-    base = 2 * _RADIUS + 1
     t = values.reshape(-1, _GROUP)
     escaped = (np.abs(t) > _RADIUS).any(axis=1)
     digits = np.where(escaped[:, None], 0, t + _RADIUS)
-    symbols = np.where(escaped, _ESCAPE, digits @ base ** np.arange(_GROUP - 1, -1, -1))
+    symbols = np.where(escaped, _ESCAPE, digits @ _BASE ** np.arange(_GROUP - 1, -1, -1))
     lengths = huffman.code_lengths(np.bincount(symbols, minlength=_ESCAPE + 1))  # 28: whole bytes of nibbles
     bit_count, codes = huffman.encode(symbols, lengths)
     table = (lengths[0::2] << 4 | lengths[1::2]).astype(np.uint8).tobytes()
@@ -198,7 +198,6 @@ def _pack_huffman(values):
 def _unpack_huffman(blob, count, what):
     if count % _GROUP:
         raise OwvError(f"{what} chunk has a Huffman block of triples for {count} values")
-    base = 2 * _RADIUS + 1
     r = Reader(blob, what)
     table = np.frombuffer(r.take((_ESCAPE + 2) // 2), dtype=np.uint8).astype(np.int64)
     lengths = np.stack([table >> 4, table & 15], axis=1).ravel()
@@ -207,7 +206,7 @@ def _unpack_huffman(blob, count, what):
         symbols = huffman.decode(r.take((bit_count + 7) // 8), bit_count, count // _GROUP, lengths)
     except ValueError as error:
         raise OwvError(f"{what} chunk: {error}") from None
-    t = symbols[:, None] // base ** np.arange(_GROUP - 1, -1, -1) % base - _RADIUS
+    t = symbols[:, None] // _BASE ** np.arange(_GROUP - 1, -1, -1) % _BASE - _RADIUS
     escaped = symbols == _ESCAPE
     t[escaped] = _unpack_ints(r, _GROUP * int(escaped.sum()), huffman_blocks=False).reshape(-1, _GROUP)
     if r.offset != len(blob):
@@ -688,10 +687,11 @@ def decode_sequence(data, progress=None):
     chunks = owv_stream.read_chunks(data)
     if not chunks or chunks[0][0] != "SEQH":
         raise OwvError("stream has no sequence header chunk")
-    header, lay = _read_header(chunks[0][1], owv_stream.version_of(data))
+    version = owv_stream.version_of(data)
+    header, lay = _read_header(chunks[0][1], version)
     if len(chunks) < 2 or chunks[1][0] != "MESH":
         raise OwvError("sequence stream has no mesh chunk after its header")
-    faces, uv = mesh_chunk.decode_mesh(chunks[1][1], header.vertices)
+    faces, uv = mesh_chunk.decode_mesh(chunks[1][1], header.vertices, version)
     n = header.vertices
     predictor = None
     if len(chunks) > 2 and chunks[2][0] == "HNDL":
@@ -732,7 +732,8 @@ def decode_sequence(data, progress=None):
                 raise OwvError(f"model layer {k} regenerates to non-finite positions")
         else:
             with np.errstate(over="ignore", invalid="ignore"):  # overflowing layers are refused inside
-                frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother)
+                frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother,
+                                          huffman_blocks=version >= 6)
         if progress:
             progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
@@ -746,7 +747,8 @@ def _read_handles(payload, n):
     return handles
 
 
-def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother):
+def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, huffman_blocks):
+    """Layer ``k`` (n, 3) from its FRAM payload; ``huffman_blocks``: the stream's version has them."""
     r = Reader(payload, f"layer {k}")
     index, flags, p = r.unpack("<IBB")
     if index != k:
@@ -767,7 +769,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
          else _apply_predictor(refs, frames, coefficients, smoother if smoothed else None))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
-        offsets = _unpack_ints(r, 3 * len(predictor.handles)).reshape(-1, 3)
+        offsets = _unpack_ints(r, 3 * len(predictor.handles), huffman_blocks).reshape(-1, 3)
         try:
             V = predictor.predict(refs[0], frames[refs[0]], V, offsets, header.step * HANDLE_STEP_RATIO)
         except (ValueError, RuntimeError) as error:
@@ -776,9 +778,10 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         (image_step,) = r.unpack("<f")
         if not (np.isfinite(image_step) and image_step > 0):
             raise OwvError(f"layer {k} has an invalid image quantizer step")
-        q = _unpack_ints(r, lay.count)
+        q = _unpack_ints(r, lay.count, huffman_blocks)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
-    V += _unpack_ints(r, 3 * header.vertices).reshape(-1, 3) * (header.step * (KEY_STEP_RATIO if flags & _FINE else 1))
+    step = header.step * (KEY_STEP_RATIO if flags & _FINE else 1)
+    V += _unpack_ints(r, 3 * header.vertices, huffman_blocks).reshape(-1, 3) * step
     if r.offset != len(payload):
         raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")
     if not np.isfinite(V).all():

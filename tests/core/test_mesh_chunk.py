@@ -57,14 +57,66 @@ def test_canonical_faces_keep_orientation():
     np.testing.assert_array_equal(canonical_faces(F), [[0, 1, 2], [0, 3, 1]])
 
 
-def test_scrambled_order_uses_the_traversal_and_costs_less_than_raw_indices():
+@pytest.fixture
+def fans_only(monkeypatch):
+    """The fan coder, as for a mesh Edgebreaker cannot walk."""
+    monkeypatch.setattr(mesh_chunk, "_edgebreaker", lambda F, n: None)
+
+
+def test_scrambled_order_uses_the_traversal_and_costs_less_than_raw_indices(fans_only):
     F, UV = mesh(True)
     payload = encode_mesh(F, UV)
     assert payload[9] == 1  # traversal kind
     assert len(payload) < 0.6 * (F.size * 4 + UV.size * 2)
 
 
-def test_hostile_payloads_raise_owv_errors():
+@pytest.mark.parametrize("shuffle", [False, True])
+def test_a_closed_mesh_is_walked_and_its_connectivity_costs_a_fraction_of_the_fans(shuffle):
+    F, UV = mesh(shuffle)
+    payload = encode_mesh(F, UV)
+    assert payload[9] == 2  # Edgebreaker kind
+    n = len(UV)
+    fans = min(len(mesh_chunk._connectivity(mesh_chunk._IDENTITY, np.arange(n), F)),
+               len(mesh_chunk._connectivity(mesh_chunk._TRAVERSAL, mesh_chunk._traversal(n, F), F)))
+    order, walked = mesh_chunk._edgebreaker(F, n)
+    assert len(walked) - len(mesh_chunk._walk(order)) < 0.25 * fans  # the symbols alone
+    F_out, _ = decode_mesh(payload, n)
+    np.testing.assert_array_equal(canonical_faces(F_out), canonical_faces(F))
+
+
+def test_an_open_mesh_keeps_the_fan_coder():
+    F, UV = mesh(False)
+    assert encode_mesh(F[1:], UV)[9] in (0, 1)
+
+
+def test_a_version_6_reader_refuses_a_walked_mesh():
+    F, UV = mesh(False)
+    payload = encode_mesh(F, UV)
+    with pytest.raises(OwvError, match="unknown vertex order kind 2 .for a version 6 stream"):
+        decode_mesh(payload, len(UV), version=6)
+
+
+def test_a_walk_claiming_a_face_count_a_closed_genus_0_mesh_cannot_have_is_refused():
+    F, UV = mesh(False)
+    payload = bytearray(encode_mesh(F, UV))
+    payload[4:8] = (len(F) - 2).to_bytes(4, "little")
+    with pytest.raises(OwvError, match="needs a closed genus-0 mesh"):
+        decode_mesh(bytes(payload), len(UV))
+
+
+def test_meshes_too_large_to_walk_quickly_keep_the_fan_coder(monkeypatch):
+    F, UV = mesh(False)
+    payload = encode_mesh(F, UV)
+    monkeypatch.setattr(mesh_chunk, "MAX_WALKED_VERTICES", len(UV) - 1)
+    assert encode_mesh(F, UV)[9] in (0, 1)
+    with pytest.raises(OwvError, match=f"at most {len(UV) - 1:,} vertices"):
+        decode_mesh(payload, len(UV))
+
+
+@pytest.mark.parametrize("coder", ["walk", "fans"])
+def test_hostile_payloads_raise_owv_errors(coder, monkeypatch):
+    if coder == "fans":
+        monkeypatch.setattr(mesh_chunk, "_edgebreaker", lambda F, n: None)
     F, UV = mesh(True)
     payload = encode_mesh(F, UV)
     with pytest.raises(OwvError, match="vertices"):
@@ -150,7 +202,7 @@ def test_a_corner_with_two_fans_or_a_repeated_edge_keeps_the_sorted_order():
 
 
 @pytest.mark.parametrize("forged", ["first face", "another corner"])
-def test_a_face_continuing_a_fan_it_does_not_share_is_refused(monkeypatch, forged):
+def test_a_face_continuing_a_fan_it_does_not_share_is_refused(monkeypatch, fans_only, forged):
     F, UV = mesh(True)
     faces, follows = mesh_chunk.fan_chains(canonical_faces(F), len(UV))
     follows = follows.copy()
