@@ -20,16 +20,16 @@ the first part's length follows from the symbols up to the E that closes it (C a
 to a loop, L and R remove one, E closes a loop of three, S splits one: weights −1, 1, 1, 3, −1
 sum to the length of the loop a run of symbols closes), and that E is found by bracket matching
 (S opens, E closes); both are cumulative sums. The walk itself is sequential by nature — one
-Python step per triangle on either side (horse, 97k triangles: encode 0.23 s, decode 0.06 s),
-and reaching an S's vertex from the nearer end of its loop bounds the decoder's work by
-``O(m log m)`` for any symbol string.
+Python step per triangle on either side (horse, 97k triangles: encode 0.34 s with its mesh
+checks, decode 0.06 s), and reaching an S's vertex from the nearer end of its loop bounds the
+decoder's work by ``O(m log m)`` for any symbol string.
 """
 
 from array import array
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
+
+from .topology import component_labels, vertex_fan_counts
 
 C, L, R, E, S = range(5)
 SYMBOLS = "CLRES"
@@ -55,22 +55,11 @@ def opposite_corners(F, n):
     return by_key[at]
 
 
-def _components(size, rows, cols):
-    graph = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(size, size))
-    return connected_components(graph, connection="weak")[0]
-
-
-def _is_walkable(F, n, O):
-    """Genus 0 (n − e + m = 2), connected, and every vertex used and on a single fan of corners."""
-    m = len(F)
-    if n - 3 * m // 2 + m != 2 or len(np.unique(F)) != n:
+def _is_walkable(F, n):
+    """Genus 0 (n − e + m = 2), connected, and every vertex used and on a single fan of faces."""
+    if n - 3 * len(F) // 2 + len(F) != 2:
         return False
-    corner = np.arange(3 * m)
-    following = corner - corner % 3 + (corner + 1) % 3
-    around = following[O[following]]  # the next corner around the same vertex
-    if _components(3 * m, corner, around) != n:
-        return False
-    return _components(n + m, F.ravel(), np.repeat(np.arange(m), 3) + n) == 1  # vertices and faces
+    return component_labels(n, F)[0] == 1 and bool((vertex_fan_counts(n, F) == 1).all())
 
 
 def encode_connectivity(F, n):
@@ -85,7 +74,7 @@ def encode_connectivity(F, n):
     if len(F) < 4:
         return None
     O = opposite_corners(F, n)
-    if O is None or not _is_walkable(F, n, O):
+    if O is None or not _is_walkable(F, n):
         return None
     vertex, opposite = F.ravel().tolist(), O.tolist()
     reached, visited = bytearray(n), bytearray(len(F))
