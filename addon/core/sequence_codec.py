@@ -160,7 +160,7 @@ def _pack_ints(values, huffman_blocks=True):
     width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
     if peak >= 2 ** 31:
         raise ValueError("a quantized value does not fit 32 bits; the quantizer step is far too small")
-    packed = varint.pack(values.astype(f"<i{width}").tobytes())
+    packed = varint.pack(values.astype(f"<i{width}").tobytes(), width)
     zigzagged = varint.zigzag(values)
     k, bits = rice.best_k(zigzagged)
     if bits // 8 + 7 < len(packed):  # 5 header bytes and up to 2 bytes of padding bound the Rice block

@@ -1,3 +1,4 @@
+import lzma
 import numpy as np
 import pytest
 import pywt
@@ -43,6 +44,24 @@ def test_packing_a_blob_beyond_the_largest_dictionary():
     raw = bytes(9 << 20)
     assert varint.unpack(varint.pack(raw), len(raw)) == raw
 
+
+
+@pytest.mark.parametrize("width, spread, bound", [(1, 1.5, 1.0), (2, 40.0, 0.95), (4, 300.0, 1.0)])
+def test_integer_blocks_pack_no_larger_with_literals_placed_in_their_integers(width, spread, bound):
+    """Against preset 6's own literal settings (lc = 3, pb = 2), which decoders keep: LZMA2
+    carries the settings, so only the size changes. 2-byte values spanning hundreds (a coarse
+    layer's) gain most: their high bytes, nearly all 0x00 or 0xFF, get literal statistics of their own."""
+    rng = np.random.default_rng(width)
+    values = np.rint(rng.laplace(0.0, spread, 30_000))
+    raw = (np.clip(values, -127, 127) if width == 1 else values).astype(f"<i{width}").tobytes()
+    packed = varint.pack(raw, width)
+    assert varint.unpack(packed, len(raw)) == raw
+    assert len(packed) <= bound * len(lzma.compress(raw, format=lzma.FORMAT_RAW, filters=varint._FILTERS))
+
+
+def test_packing_refuses_an_integer_width_it_has_no_settings_for():
+    with pytest.raises(ValueError, match="3 bytes"):
+        varint.pack(bytes(6), 3)
 
 def test_full_layer_is_lossless_up_to_the_quantizer(ellipsoid):
     V, F, S, image = ellipsoid
