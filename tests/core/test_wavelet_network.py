@@ -102,3 +102,14 @@ def test_bad_samples_are_refused():
 def test_farthest_points_spread_out():
     X = np.array([[0.0, 0], [0.1, 0], [1, 0], [0, 1], [1, 1]])
     assert sorted(farthest_points(X, 4).tolist()) == [0, 2, 3, 4]
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 7])
+def test_farthest_points_are_those_of_the_plain_definition(k):
+    """Sample by sample the argmax of the distance to the chosen set (regenerated model layers rely on the same picks)."""
+    X = np.random.default_rng(k).normal(size=(2000, k))
+    chosen = [5]
+    for _ in range(59):
+        nearest = np.min(np.linalg.norm(X[:, None, :] - X[chosen][None], axis=2), axis=1)
+        chosen.append(int(np.argmax(nearest)))
+    assert farthest_points(X, 60, first=5).tolist() == chosen
