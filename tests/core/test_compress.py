@@ -45,7 +45,6 @@ def test_packing_a_blob_beyond_the_largest_dictionary():
     assert varint.unpack(varint.pack(raw), len(raw)) == raw
 
 
-
 @pytest.mark.parametrize("width, spread, bound", [(1, 1.5, 1.0), (2, 40.0, 0.95), (4, 300.0, 1.0)])
 def test_integer_blocks_pack_no_larger_with_literals_placed_in_their_integers(width, spread, bound):
     """Against preset 6's own literal settings (lc = 3, pb = 2), which decoders keep: LZMA2
@@ -62,6 +61,7 @@ def test_integer_blocks_pack_no_larger_with_literals_placed_in_their_integers(wi
 def test_packing_refuses_an_integer_width_it_has_no_settings_for():
     with pytest.raises(ValueError, match="3 bytes"):
         varint.pack(bytes(6), 3)
+
 
 def test_full_layer_is_lossless_up_to_the_quantizer(ellipsoid):
     V, F, S, image = ellipsoid
