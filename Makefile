@@ -24,11 +24,16 @@ demo: $(VENV)/.installed
 # the operator and harness tests inside Debian 13's Blender 4.3.2 binary (needs root).
 test: test-main test-42 test-blender
 
+# pytest-xdist workers, whole test files each (module fixtures are built once): on this
+# 2-core machine 3 workers beat 2, since the harness tests wait on their subprocesses.
+WORKERS ?= 3
+PYTEST := -m pytest -q -n $(WORKERS) --dist loadfile
+
 test-main: $(VENV)/.installed
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python $(PYTEST)
 
 test-42: $(VENV42)/.installed
-	$(VENV42)/bin/python -m pytest -q
+	$(VENV42)/bin/python $(PYTEST)
 
 test-blender: $(VENV)/.installed
 	tools/debian_blender.sh

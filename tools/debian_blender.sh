@@ -44,7 +44,21 @@ chroot "$root" /bin/bash -c "
   blender --version | head -1
   blender --command extension install-file -r user_default -e /work/$(basename "$zip_file") 2>/dev/null | tail -1
   cd /work/octawave
-  blender -b --python-exit-code 1 --python tests/run_in_blender.py -- -q -p no:cacheprovider tests/blender tests/harness
+  # Two Blender processes at once (the machine's two cores), about two minutes each: the
+  # harness's subprocess tests, and the operator tests with the rest of the harness. Each has
+  # its own pytest temporary root; their logs are printed in turn.
+  run_tests() {
+    name=\$1; shift
+    blender -b --python-exit-code 1 --python tests/run_in_blender.py -- -q -p no:cacheprovider \
+      --basetemp=/tmp/octawave-pytest-\$name \"\$@\" >/tmp/octawave-\$name.log 2>&1
+  }
+  run_tests cli tests/harness/test_cli.py & cli=\$!
+  run_tests operators tests/blender tests/harness --ignore=tests/harness/test_cli.py & operators=\$!
+  status=0
+  wait \$cli || status=1
+  wait \$operators || status=1
+  cat /tmp/octawave-operators.log /tmp/octawave-cli.log
+  [ \$status -eq 0 ]
   xvfb-run -a -s '-screen 0 1280x800x24' blender --enable-event-simulate --python-exit-code 1 \
     --python tests/ui/run_ui_checks.py 2>&1 | grep -E '^(PASS|FAIL|UI checks|Traceback|  File|[A-Za-z]*Error)'
   exit \${PIPESTATUS[0]}
