@@ -12,6 +12,7 @@ import hashlib
 import io
 import json
 import os
+import stat
 import zipfile
 from pathlib import Path
 
@@ -85,7 +86,10 @@ class SphereCache:
         if (S.shape != (n, 3) or S.dtype != np.float64 or not np.isfinite(S).all()
                 or np.abs(np.linalg.norm(S, axis=1) - 1.0).max() > 1e-9 or not isinstance(report, dict)):
             return None
-        os.utime(path)  # recently used: pruned last
+        try:
+            os.utime(path)  # recently used: pruned last
+        except OSError:  # another Blender pruned it meanwhile: the map read is still good
+            pass
         return S, report
 
     def store(self, key, S, report):
@@ -97,24 +101,37 @@ class SphereCache:
         write_atomically(self._path(key), buffer.getvalue())
         self.prune()
 
-    def entries(self):
-        """The cached files, oldest use first."""
+    def _listing(self):
+        """``(path, bytes)`` of the cached files, oldest use first. Another Blender sharing the
+        folder may remove files at any moment: a file gone before it is measured is left out."""
         try:
-            files = [p for p in self.directory.glob("sphere-*.npz") if p.is_file()]
+            paths = list(self.directory.glob("sphere-*.npz"))
         except OSError:
             return []
-        return sorted(files, key=lambda p: p.stat().st_mtime)
+        listed = []
+        for path in paths:
+            try:
+                status = path.stat()
+            except OSError:
+                continue
+            if stat.S_ISREG(status.st_mode):
+                listed.append((status.st_mtime, status.st_size, path))
+        return [(path, size) for _, size, path in sorted(listed)]
+
+    def entries(self):
+        """The cached files, oldest use first."""
+        return [path for path, _ in self._listing()]
 
     def size(self):
-        return sum(p.stat().st_size for p in self.entries())
+        return sum(size for _, size in self._listing())
 
     def prune(self):
-        files = self.entries()
-        total = sum(p.stat().st_size for p in files)
-        for path in files:
+        listing = self._listing()
+        total = sum(size for _, size in listing)
+        for path, size in listing:
             if total <= self.max_bytes:
                 break
-            total -= path.stat().st_size
+            total -= size
             path.unlink(missing_ok=True)
 
     def clear(self):

@@ -73,3 +73,43 @@ def test_prune_keeps_the_most_recent_within_the_budget(tmp_path):
     cache.prune()
     assert sorted(p.name for p in cache.entries()) == ["sphere-e0.npz", "sphere-e3.npz"]
     assert cache.clear() == 2 and cache.entries() == []
+
+
+def test_files_removed_by_another_blender_meanwhile_are_not_errors(tmp_path, monkeypatch):
+    """Two Blenders share the temporary folder's cache: one may prune an entry between the
+    other's listing and its measuring, or between reading a map and marking it used."""
+    import os
+    from pathlib import Path
+
+    cache = SphereCache(tmp_path, max_bytes=10 ** 9)
+    cache.store("kept", unit(100), {})
+    gone = tmp_path / "sphere-gone.npz"
+    listed, measured, looks = Path.glob, Path.stat, []
+
+    def listing_with_gone(self, pattern):
+        return [*listed(self, pattern), gone]
+
+    def gone_after_one_look(self, *args, **kwargs):
+        if self != gone:
+            return measured(self, *args, **kwargs)
+        looks.append(self)
+        if len(looks) > 1:
+            raise FileNotFoundError(self)
+        return measured(cache._path("kept"))
+
+    monkeypatch.setattr(Path, "glob", listing_with_gone)
+    monkeypatch.setattr(Path, "stat", gone_after_one_look)
+    cache.max_bytes = 1
+    cache.prune()  # listed, then gone when measured or removed
+    assert cache.entries() == [] and cache.size() == 0
+    monkeypatch.undo()
+
+    cache.max_bytes = 10 ** 9
+    cache.store("read", unit(100), {"flips": 0})
+
+    def pruned_meanwhile(path, *args):
+        raise FileNotFoundError(path)
+
+    monkeypatch.setattr(os, "utime", pruned_meanwhile)
+    S, report = cache.load("read", 100)
+    assert S.shape == (100, 3) and report == {"flips": 0}
