@@ -58,6 +58,7 @@ HANDLE_FRACTION = 0.01  # handles per vertex for handle-predicted layers (cactus
 MIN_HANDLES, MAX_HANDLES = 16, 4096
 PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
 HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
+HANDLE_PATIENCE = 3  # a group's layers stop trying handles after this many trials in a row lost
 KEY_STEP_RATIO = 0.25  # an inter stream's intra layers in quarter steps: every later layer inherits their error
 SMOOTHING = 4  # neighbour-averaging passes over the predictor's layer differences (0: none, as in version 4)
 MAX_SMOOTHING = 64
@@ -441,7 +442,10 @@ class SequenceEncoder:
         predicted from (0: the raw decoded layers, as format version 4 predicts).
 
         ``handle_fraction``: handles per vertex offered to inter layers that a linear prediction
-        misses by more than a quarter step (0: never); a layer uses them only when that is cheaper.
+        misses by more than a quarter step (0: never); a layer uses them only when that is cheaper,
+        and a group stops offering them after ``HANDLE_PATIENCE`` layers in a row did not (an
+        elastic motion, which edits of the group's rest layer do not follow: the cow's encode
+        3.2× the time without handles for 1 % fewer bytes otherwise).
 
         ``models``: {layer: model_layers.DeformModel} for layers stored as the handle edit that
         made them (their rows of ``frames`` are only used to measure them). ``progress(fraction,
@@ -473,6 +477,7 @@ class SequenceEncoder:
         handles = choose_handles(frames[0], handle_fraction) if mode == "inter" else None
         predictor = _HandlePredictor(handles, self.faces) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
+        losing = {}  # group → its handle trials lost in a row
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
         for k, target in enumerate(frames):
@@ -502,6 +507,7 @@ class SequenceEncoder:
                                                                  image_ratios, fine=intra and mode == "inter",
                                                                  smoothed=smoothed)
                 if (predictor is not None and not intra and group not in uneditable
+                        and losing.get(group, 0) < HANDLE_PATIENCE
                         and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step
                         and solve_budget_problem(n, models.values(), edited + [group]) is None):
                     try:
@@ -510,7 +516,9 @@ class SequenceEncoder:
                     except (ValueError, RuntimeError):  # collapsed triangles in the group's rest layer
                         uneditable.add(group)
                     else:
-                        if len(trial[0]) < len(payload):
+                        won = len(trial[0]) < len(payload)
+                        losing[group] = 0 if won else losing.get(group, 0) + 1
+                        if won:
                             payload, decoded[k], ratio = trial
                             edited.append(group)
                 data += owv_stream.chunk("FRAM", payload)

@@ -402,6 +402,27 @@ def test_bending_poses_are_predicted_from_handles(bending, encoder):
         assert len(sc.decode_sequence(with_handles.data[:layer.end]).frames) == layer.index + 1
 
 
+def test_a_group_stops_trying_handles_after_losing_in_a_row(sphere, encoder, monkeypatch):
+    """Layers of independent noise: no edit of the rest layer predicts them, so each trial loses;
+    after HANDLE_PATIENCE of them the group's later layers are not tried (every group anew)."""
+    V = sphere[0]
+    noise = np.random.default_rng(3).normal(scale=0.01, size=(9, *V.shape))
+    frames = V + noise
+    trials = []
+    tried = sc.SequenceEncoder._code_with_handles
+    monkeypatch.setattr(sc.SequenceEncoder, "_code_with_handles",
+                        lambda self, k, *args: trials.append(k) or tried(self, k, *args))
+    encoded = encoder.encode(frames, 1e-3)
+    assert trials == [1, 2, 3] and not any(layer.handle_predicted for layer in encoded.layers)
+    trials.clear()
+    encoder.encode(frames, 1e-3, key_interval=5)
+    assert trials == [1, 2, 3, 6, 7, 8]
+    trials.clear()
+    monkeypatch.setattr(sc, "HANDLE_PATIENCE", 100)
+    assert encoder.encode(frames, 1e-3).data == encoded.data  # what patience saved was only lost trials
+    assert trials == list(range(1, 9))
+
+
 def test_forged_handle_streams_are_refused(bending, encoder, monkeypatch):
     from addon.core import model_layers
 
