@@ -1,14 +1,14 @@
 """The PCA peer (Alexa & Müller 2000): mean shape plus k principal shapes and their weights.
 
 Bytes: the mean and each basis vector quantized to ``bits`` over its own range, the weights as
-float32, all packed with LZMA like our own streams; connectivity is not counted.
+float32, all packed with LZMA like our own streams' integer blocks (2-byte literal settings:
+2.4–4.3 % fewer bytes than preset 6 on the cow and the cactus); connectivity is not counted.
 """
-
-import lzma
 
 import numpy as np
 
 from addon.core.metrics import bits_per_vertex_frame, sequence_errors
+from addon.core.varint import pack
 
 COMPONENTS = (2, 4, 6, 8, 12, 16, 24)
 
@@ -39,7 +39,7 @@ def pca_points(frames, F, bits=12, components=COMPONENTS):
         basis = np.array(basis)
         weights = ((A - mean_q) @ basis.T @ np.linalg.inv(basis @ basis.T)).astype(np.float32)
         raw += weights.tobytes()
-        size = len(lzma.compress(raw, format=lzma.FORMAT_RAW, filters=[{"id": lzma.FILTER_LZMA2, "preset": 6}]))
+        size = len(pack(raw, width=2))  # mostly uint16
         decoded = (mean_q + weights.astype(np.float64) @ basis).reshape(T, n, 3)
         errors = sequence_errors(frames, decoded)
         points.append({"peer": f"PCA {k} components", "components": k, "bytes": size,
