@@ -8,7 +8,7 @@ from addon.core import sequence_codec as sc
 from addon.core.bake import readback_matrix_uv
 from addon.core.close_holes import close_holes, fill_matrix
 from addon.core.mesh_chunk import canonical_faces
-from addon.core.metrics import sequence_errors
+from addon.core.metrics import bbox_diagonal, sequence_errors
 from addon.core.owv_stream import OwvError
 from addon.core.sequence import check_frames, compress_sequence, sequence_encoder
 from tests.shapes import icosphere
@@ -146,6 +146,37 @@ def test_rate_control_reaches_the_psnr_and_keeps_within_the_rate(sphere, encoder
     assert 8 * len(encoder.encode(frames, encoded.header.step / 1.3).data) / (8 * len(sphere[0])) > 12.0 * 0.98
     with pytest.raises(ValueError, match="out of reach"):
         compress_sequence(encoder, frames, bpvf=0.01)
+
+
+@pytest.mark.parametrize("shape", ["affine", "jump"])
+def test_rate_control_search_by_false_position(sphere, monkeypatch, shape):
+    """The step search on a psnr that is affine in the log step (as real ones nearly are) and on
+    one that jumps: each returns a step that reaches the target, next to the crossing, the
+    affine one in a few tries, the jump within the bisection's tries."""
+    from types import SimpleNamespace
+
+    frames = sphere[0][None]
+    crossing = 1.7 * sc.step_for_psnr(bbox_diagonal(frames[0]), 60.0)
+
+    def psnr_at(step):
+        if shape == "affine":
+            return 60.0 - 20.0 * np.log10(step / crossing)
+        return 61.0 if step <= crossing else 59.0
+
+    tries = []
+
+    class Encoder:
+        def encode(self, frames, step, **options):
+            tries.append(step)
+            return SimpleNamespace(decoded=psnr_at(step), data=b"", step=step)
+
+    monkeypatch.setattr(sc, "sequence_errors", lambda frames, decoded: {"psnr": decoded})
+    found = sc.encode_for_target(Encoder(), frames, psnr=60.0).step
+    assert found <= crossing * (1 + 1e-12) and psnr_at(found) >= 60.0
+    if shape == "affine":
+        assert len(tries) <= 5 and psnr_at(found) <= 60.01
+    else:  # the Illinois weights make some tries off-centre: within twice the bisection's bracket
+        assert len(tries) <= 2 + 10 and crossing / found <= 4.0 ** (2.0 ** -9)
 
 
 def test_report_counts_every_byte(sphere, encoder):
