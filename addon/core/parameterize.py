@@ -16,6 +16,7 @@ from .hot_spots import relax_hot_spots
 from .sphere_quality import map_quality
 from .spherical_init import initial_embedding
 from .trust_region import minimize_on_spheres
+from .validate import MeshRefused, validate_mesh
 
 METHODS = ("trsp", "conformal")
 AREA_WEIGHT = 8.0  # β of the area term: what the geometry image's uniform sampling needs
@@ -40,7 +41,8 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
     ----------
     V : (n, 3) float
     F : (m, 3) int
-        A mesh accepted by :func:`validate.require_surface`.
+        A closed genus-0 surface; any other mesh raises :class:`validate.MeshRefused` with the
+        validation's one-line reason (the check is a few percent of the time).
     method : {"trsp", "conformal"}
     max_iterations : int
         Trust-region iterations at most.
@@ -62,6 +64,9 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
     started = time.perf_counter()
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
+    checked = validate_mesh(V, F)
+    if not checked.accepted:
+        raise MeshRefused(checked.reason, checked)
     inward = signed_volume(V, F) < 0
     work_F = F[:, ::-1] if inward else F  # optimize an outward copy, mirror back at the end
     notify = progress or (lambda fraction, message: None)

@@ -4,6 +4,7 @@ import pytest
 from addon.core.bake import bake_matrix, readback_matrix
 from addon.core.metrics import vertex_errors
 from addon.core.parameterize import parameterize
+from addon.core.validate import MeshRefused
 from tests import shapes
 from tests.conftest import data_path
 from tests.meshdata import load
@@ -52,6 +53,17 @@ def test_conformal_baseline_is_bijective_but_worse():
 def test_unknown_method():
     with pytest.raises(ValueError, match="unknown parameterization method"):
         parameterize(*shapes.octahedron(), method="magic")
+
+
+@pytest.mark.parametrize("mesh, reason", [
+    (shapes.torus(), "genus 1"),
+    (shapes.disjoint_union(shapes.icosphere(1), shapes.octahedron()), "2 separate components"),
+    (shapes.remove_faces(*shapes.icosphere(1), [0]), "1 boundary loop"),
+])
+def test_a_mesh_that_is_not_a_closed_genus_0_surface_is_refused_with_the_validation_reason(mesh, reason):
+    # Called on the 41-piece chicken-crossing, the start used to fail with an IndexError.
+    with pytest.raises(MeshRefused, match=reason):
+        parameterize(*mesh)
 
 
 SHARED = ["sphere.obj", "spot_low_resolution.obj", "decimated-knight.off", "cow.off", "bunny.obj",
