@@ -666,7 +666,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, **op
             weight_bad = weight_bad / 2 if kept == "bad" else weight_bad
             kept = "bad"
         else:
-            b, bad_margin, weight_bad = middle, margin, margin
+            b, weight_bad = middle, margin
             weight_good = weight_good / 2 if kept == "good" else weight_good
             kept = "good"
         bisect = abs(b - g) > 0.5 * width  # a try that did not halve the bracket: bisect next
