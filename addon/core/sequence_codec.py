@@ -44,6 +44,7 @@ from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
+from .threads import in_background
 from .topology import vertex_adjacency
 from .wavelet_network import farthest_points
 
@@ -395,20 +396,29 @@ def solve_budget_problem(n, models, edited_groups):
 
 
 class _HandlePredictor:
-    """Laplacian-editing predictions from handle offsets; one factorized editor per group."""
+    """Laplacian-editing predictions from handle offsets, with the factorized editor of the
+    current group (layers come group by group, so an earlier group's is dropped)."""
 
     def __init__(self, handles, faces):
-        self.handles, self.faces, self.editors = handles, faces, {}
+        self.handles, self.faces = handles, faces
+        self.group, self.editor = None, None
+
+    def prepare(self, group, rest):
+        """Start factorizing the editor of ``group``, whose rest layer is ``rest`` (n, 3), on a
+        worker thread: the group's first handle trial then rarely waits for it (armadillo bend:
+        the 0.18-s factorization hides behind the coding of the layers before its one trial)."""
+        self.group = group
+        self.editor = in_background(LaplacianEditor, np.array(rest, dtype=np.float64), self.faces, self.handles)
 
     def predict(self, group, rest, linear, offsets, step):
         """``rest`` (n, 3) deformed so the handles sit at ``linear[handles] + offsets · step``.
 
         Raises ValueError or RuntimeError when ``rest`` cannot be edited (collapsed triangles).
         """
-        if group not in self.editors:
-            self.editors[group] = LaplacianEditor(rest, self.faces, self.handles)
+        if group != self.group:
+            self.prepare(group, rest)
         targets = linear[self.handles] + offsets * step
-        return self.editors[group].solve(targets, iterations=PREDICTION_ITERATIONS)
+        return self.editor.result().solve(targets, iterations=PREDICTION_ITERATIONS)
 
 
 # --- encoder -------------------------------------------------------------------------------
@@ -506,6 +516,8 @@ class SequenceEncoder:
                 payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
                                                                  image_ratios, fine=intra and mode == "inter",
                                                                  smoothed=smoothed)
+                if predictor is not None and intra and k + 1 < len(frames) and not _is_intra(k + 1, header):
+                    predictor.prepare(k, decoded[k])  # the group's inter layers may try handles
                 if (predictor is not None and not intra and group not in uneditable
                         and losing.get(group, 0) < HANDLE_PATIENCE
                         and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step

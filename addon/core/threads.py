@@ -12,6 +12,7 @@ CHUNK = 8192  # rows per task: each numpy call runs long enough to hide its over
 # chunk's temporaries stay cache-sized
 
 _pools = {}
+_background = []  # the one worker of :func:`in_background`, made on first use
 
 
 def thread_count():
@@ -46,3 +47,35 @@ def thread_map(function, items):
     if threads not in _pools:
         _pools[threads] = ThreadPoolExecutor(threads, thread_name_prefix="octawave")
     return list(_pools[threads].map(function, items))
+
+
+class _Deferred:
+    """A call made on the first ``result()`` (then remembered, value or error): a
+    :class:`concurrent.futures.Future` stand-in for a machine with one core to use."""
+
+    def __init__(self, function, args):
+        self._call, self._outcome = (function, args), None
+
+    def result(self):
+        if self._outcome is None:
+            function, args = self._call
+            try:
+                self._outcome = (True, function(*args))
+            except Exception as error:  # handed to whoever asks, as a Future would
+                self._outcome = (False, error)
+        done, value = self._outcome
+        if not done:
+            raise value
+        return value
+
+
+def in_background(function, *args):
+    """``function(*args)`` started on a worker thread, for work that releases the GIL (SuperLU's
+    factorization does), whose ``.result()`` returns its value or raises its error. With one
+    thread to use (:func:`thread_count`) the call is only made when ``.result()`` asks for it,
+    so work that turns out not to be needed costs nothing."""
+    if thread_count() <= 1:
+        return _Deferred(function, args)
+    if not _background:
+        _background.append(ThreadPoolExecutor(1, thread_name_prefix="octawave-background"))
+    return _background[0].submit(function, *args)

@@ -535,3 +535,36 @@ def test_estimated_bits_is_each_blocks_empirical_entropy():
     blocks = [values[i:i + 4096] for i in range(0, len(values), 4096)]
     expected = sum(-np.sum(c * np.log2(c / len(b))) for b in blocks for c in [np.unique(b, return_counts=True)[1]])
     assert np.isclose(sc._estimated_bits(values), expected, rtol=1e-12)
+
+
+@pytest.mark.parametrize("threads", ["1", "2"])
+def test_each_groups_editor_is_factorized_once_ahead_of_its_trials(bending, encoder, monkeypatch, threads):
+    """The editor of a group is built when its intra layer is coded (on a worker thread when there
+    are two), once per group, and the stream is the same bytes either way."""
+    monkeypatch.setenv("OCTAWAVE_THREADS", threads)
+    events, built = [], []
+    editor, start, trial = sc.LaplacianEditor, sc.in_background, sc.SequenceEncoder._code_with_handles
+    monkeypatch.setattr(sc, "LaplacianEditor", lambda V, *args: built.append(V[0].copy()) or editor(V, *args))
+    monkeypatch.setattr(sc, "in_background", lambda *call: events.append("factorize") or start(*call))
+    monkeypatch.setattr(sc.SequenceEncoder, "_code_with_handles",
+                        lambda self, k, *args: events.append(k) or trial(self, k, *args))
+    encoded = encoder.encode(np.concatenate([bending, bending]), 1e-3, key_interval=6)
+    assert events[0] == "factorize" and events.index("factorize", 1) < events.index(7)
+    assert events.count("factorize") == len(built) == 2  # groups 0 and 6, once each
+    np.testing.assert_array_equal(built, encoded.decoded[[0, 6], 0])  # each group's decoded rest layer
+    assert sum(layer.handle_predicted for layer in encoded.layers) >= 2
+    monkeypatch.setenv("OCTAWAVE_THREADS", "2" if threads == "1" else "1")
+    assert encoder.encode(np.concatenate([bending, bending]), 1e-3, key_interval=6).data == encoded.data
+
+
+@pytest.mark.parametrize("threads", ["1", "2"])
+def test_a_rest_layer_the_editor_refuses_is_coded_without_handles(bending, encoder, monkeypatch, threads):
+    monkeypatch.setenv("OCTAWAVE_THREADS", threads)
+
+    def refuse(*args):
+        raise ValueError("the rest mesh has collapsed (zero-area) triangles")
+
+    monkeypatch.setattr(sc, "LaplacianEditor", refuse)
+    encoded = encoder.encode(bending, 1e-3)
+    assert not any(layer.handle_predicted for layer in encoded.layers)
+    assert encoded.data == encoder.encode(bending, 1e-3, handle_fraction=0.0).data

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from addon.core.distortion_energy import SymmetricDirichlet
-from addon.core.threads import CHUNK, chunks, thread_count, thread_map
+from addon.core.threads import CHUNK, chunks, in_background, thread_count, thread_map
 from addon.core.trust_region import first_flip, tangent_bases
 from tests import shapes
 
@@ -38,3 +38,24 @@ def test_threads_give_bit_identical_energy_derivatives_and_flip_times(monkeypatc
     for other in results[1:]:
         assert other[0] == results[0][0] and other[3] == results[0][3] and other[4] == results[0][4]
         assert np.array_equal(other[1], results[0][1]) and np.array_equal(other[2], results[0][2])
+
+
+def test_in_background_runs_on_a_worker_and_hands_back_the_value_or_the_error(monkeypatch):
+    import threading
+
+    monkeypatch.setenv("OCTAWAVE_THREADS", "2")
+    assert in_background(threading.current_thread).result() is not threading.current_thread()
+    with pytest.raises(ZeroDivisionError):
+        in_background(lambda: 1 / 0).result()
+
+
+def test_with_one_thread_in_background_calls_only_when_the_result_is_asked_for(monkeypatch):
+    monkeypatch.setenv("OCTAWAVE_THREADS", "1")
+    calls = []
+    pending = in_background(lambda x: calls.append(x) or 2 * x, 21)
+    assert calls == []
+    assert pending.result() == 42 and pending.result() == 42 and calls == [21]
+    failing = in_background(lambda: 1 / 0)
+    for _ in range(2):  # the error again, from the one call
+        with pytest.raises(ZeroDivisionError):
+            failing.result()
