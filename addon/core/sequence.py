@@ -44,14 +44,17 @@ def check_frames(frames, n):
     return frames
 
 
-def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress=None, **options):
-    """Encode ``frames`` (T, n, 3) for a target ``psnr`` or ``bpvf``, or with a fixed vertex ``step``.
+def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress=None,
+                      handle_fractions=sequence_codec.HANDLE_FRACTIONS, **options):
+    """Encode ``frames`` (T, n, 3) for a target ``psnr`` or ``bpvf`` (rate control also picks the
+    handle share of ``handle_fractions``: :func:`sequence_codec.encode_for_target`), or with a
+    fixed vertex ``step`` and the first share.
 
     Returns
     -------
     encoded : sequence_codec.EncodedSequence
     report : dict   totals (bytes, of which mesh_bytes and handle_bytes for the MESH and HNDL
-                    chunks; bpvf, psnr, kg_error), why the given models were not used
+                    chunks; the handles listed in HNDL; bpvf, psnr, kg_error), why the given models were not used
                     (``model_coding_skipped``, or None) and one entry per layer
     """
     frames = check_frames(frames, encoder.R.shape[0])
@@ -60,10 +63,11 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     skipped = model_layers.budget_problem(frames.shape[1], (options.get("models") or {}).values())
     if skipped:
         options["models"] = {}
-    if step is not None:
-        encoded = encoder.encode(frames, step, **options)
+    if step is not None:  # no target to compare handle shares at: the first one
+        encoded = encoder.encode(frames, step, handle_fraction=handle_fractions[0], **options)
     else:
-        encoded = sequence_codec.encode_for_target(encoder, frames, psnr=psnr, bpvf=bpvf, **options)
+        encoded = sequence_codec.encode_for_target(encoder, frames, psnr=psnr, bpvf=bpvf,
+                                                   handle_fractions=handle_fractions, **options)
     T, n = frames.shape[:2]
     errors = sequence_errors(frames, encoded.decoded)
     mesh_bytes = len(encoder.mesh_payload) + 12
@@ -74,6 +78,7 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     report = {"layers_count": T, "vertices": n, "size": encoder.size, "mode": encoded.header.mode,
               "key_interval": encoded.header.key_interval, "step": encoded.header.step,
               "bytes": len(encoded.data), "mesh_bytes": mesh_bytes, "handle_bytes": encoded.handle_bytes,
+              "handles": encoded.handle_count,
               "bpvf": bits_per_vertex_frame(len(encoded.data), n, T),
               "bpvf_without_mesh": bits_per_vertex_frame(len(encoded.data) - mesh_bytes, n, T),
               "psnr": errors["psnr"], "kg_error": errors["kg_error"], "max_error": errors["max_error"],

@@ -56,6 +56,7 @@ MAX_LAYERS = 100_000
 MAX_VERTEX_LAYERS = 1 << 25  # vertices × layers: the decoded frames are at most 768 MiB of float64
 MAX_REFERENCES = 64
 HANDLE_FRACTION = 0.01  # handles per vertex for handle-predicted layers (cactus: 1 % → 68 dB prediction)
+HANDLE_FRACTIONS = (0.01, 0.02, 0.04, 0.08)  # what rate control tries: finer steps pay for more handles
 MIN_HANDLES, MAX_HANDLES = 16, 4096
 PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
 HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
@@ -129,6 +130,7 @@ class EncodedSequence:
     layers: list  # LayerInfo per layer
     decoded: np.ndarray  # (T, n, 3) what the decoder will produce
     handle_bytes: int = 0  # of the HNDL chunk (0: no layer is handle-predicted)
+    handle_count: int = 0  # handles listed in it
 
 
 @dataclass
@@ -382,6 +384,17 @@ def choose_handles(rest, fraction):
     return np.sort(farthest_points(rest, count))
 
 
+def handle_ladder(most):
+    """The handle shares rate control tries, ascending: 1 %, doubling while below ``most``, then
+    ``most`` itself (``(0.0,)``: no handles)."""
+    if not 0 <= most <= 0.25:
+        raise ValueError(f"the handle fraction must be between 0 and 0.25, not {most}")
+    ladder = [HANDLE_FRACTION]
+    while ladder[-1] < most:
+        ladder.append(2 * ladder[-1])
+    return tuple(ladder[:-1] + [most])
+
+
 def handle_work(n, layers, groups):
     """Vertex solves of ``layers`` handle-predicted layers over ``groups`` editors (each
     editor's factorization counted as two solves)."""
@@ -544,7 +557,8 @@ class SequenceEncoder:
         head += handle_chunk
         for info in infos:
             info.end += len(head)
-        return EncodedSequence(bytes(head + data), header, infos, decoded, len(handle_chunk))
+        return EncodedSequence(bytes(head + data), header, infos, decoded, len(handle_chunk),
+                               len(handles) if edited else 0)
 
     def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios,
                            smoothed):
@@ -617,7 +631,12 @@ def _is_intra(k, header):
     return k == 0 or header.mode == "intra" or (header.key_interval and k % header.key_interval == 0)
 
 
-def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, **options):
+class TargetOutOfReach(ValueError):
+    """No vertex step reaches the rate control's target."""
+
+
+def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, handle_fractions=HANDLE_FRACTIONS,
+                      **options):
     """Search the vertex step for a target ``psnr`` (the coarsest step reaching it) or ``bpvf``
     (the finest step within it). Returns the EncodedSequence.
 
@@ -627,41 +646,68 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, **op
     bisections would (a 4^(2^-iterations) bracket) or when the good end is within 0.01 dB or
     0.1 % of the target: 6-11 tries in all on the bench's sequences instead of 12-14, the
     results within ±0.5 % of the bisection's bytes (psnr and rate are not quite monotone in
-    the step, so neither search finds the best step exactly)."""
+    the step, so neither search finds the best step exactly).
+
+    In inter mode the search runs for each share of ``handle_fractions`` in turn (ascending,
+    see :func:`handle_ladder`) while the stream shrinks, each from the step the previous one
+    found and within a factor of 1.5 of it (3-6 tries). Streams are compared at the target,
+    not at one step: at a given step more handles also raise the psnr (cactus at 1.3e-4:
+    84.1 dB with 1 %, 86.8 dB with 8 %).
+    """
     frames = np.asarray(frames, dtype=np.float64)
     T, n = frames.shape[:2]
     report = options.pop("progress", None)
+    fractions = tuple(handle_fractions) if options.get("mode", "inter") == "inter" else (0.0,)
+    expected_tries = iterations + 3 + 6 * (len(fractions) - 1)
     attempts = []
 
-    def attempt(step):
+    def attempt(step, fraction):
         """``(encoded, margin)``: how far the result is on the good side of the target (≥ 0: reached)."""
         attempts.append(step)
-        if report is not None:  # about iterations + 3 tries at most
-            options["progress"] = lambda fraction, message: report(
-                min((len(attempts) - 1 + fraction) / (iterations + 3), 0.99),
-                f"rate control, try {len(attempts)} (step {step:.3g}): {message}")
-        encoded = encoder.encode(frames, step, **options)
+        if report is not None:
+            options["progress"] = lambda done, message: report(
+                min((len(attempts) - 1 + done) / expected_tries, 0.99),
+                f"rate control, try {len(attempts)} (step {step:.3g}, {100 * fraction:g} % handles): {message}")
+        encoded = encoder.encode(frames, step, handle_fraction=fraction, **options)
         if psnr is not None:
             return encoded, sequence_errors(frames, encoded.decoded)["psnr"] - psnr
         return encoded, (bpvf - 8.0 * len(encoded.data) / (T * n)) / bpvf
 
-    toward_good = 0.25 if psnr is not None else 4.0  # finer steps raise psnr; coarser ones cut the rate
-    good = step_for_psnr(bbox_diagonal(frames[0]), psnr if psnr is not None else 60.0)
+    start = step_for_psnr(bbox_diagonal(frames[0]), psnr if psnr is not None else 60.0)
+    try:
+        best, step = _search_step(lambda s: attempt(s, fractions[0]), start, 4.0, iterations, psnr is not None)
+    except TargetOutOfReach:
+        what = f"{psnr} dB" if psnr is not None else f"{bpvf} bpvf"
+        raise TargetOutOfReach(f"{what} is out of reach for this sequence") from None
+    for fraction in fractions[1:]:
+        try:
+            trial, trial_step = _search_step(lambda s: attempt(s, fraction), step, 1.5, iterations, psnr is not None)
+        except TargetOutOfReach:
+            break
+        if len(trial.data) >= len(best.data):
+            break
+        best, step = trial, trial_step
+    return best
+
+
+def _search_step(attempt, good, factor, iterations, on_psnr):
+    """The step search of :func:`encode_for_target` from ``good``, bracketing within ``factor``;
+    returns the best ``(encoded, step)`` that reaches the target."""
+    toward_good = 1 / factor if on_psnr else factor  # finer steps raise psnr; coarser ones cut the rate
     for _ in range(8):
         best, good_margin = attempt(good)
         if good_margin >= 0:
             break
         good *= toward_good
     else:
-        what = f"{psnr} dB" if psnr is not None else f"{bpvf} bpvf"
-        raise ValueError(f"{what} is out of reach for this sequence")
+        raise TargetOutOfReach("no step within 8 brackets reaches the target")
     bad = good / toward_good
     for _ in range(8):
         encoded, bad_margin = attempt(bad)
         if bad_margin < 0:
             break
         best, good, good_margin, bad = encoded, bad, bad_margin, bad / toward_good
-    close_enough = 0.01 if psnr is not None else 0.001
+    close_enough = 0.01 if on_psnr else 0.001
     resolution = np.log(4.0) / 2 ** iterations
     kept, bisect = None, False  # the end the last try kept (Illinois halving); a bisection next
     g, b = np.log(good), np.log(bad)
@@ -682,7 +728,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, **op
             weight_good = weight_good / 2 if kept == "good" else weight_good
             kept = "good"
         bisect = abs(b - g) > 0.5 * width  # a try that did not halve the bracket: bisect next
-    return best
+    return best, float(np.exp(g))
 
 
 # --- stream --------------------------------------------------------------------------------

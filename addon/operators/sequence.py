@@ -194,9 +194,10 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
     mode: EnumProperty(name="Mode", items=MODES, default="inter", description="How layers are predicted")
     key_interval: IntProperty(name="Intra Every", default=0, min=0, max=10000,
                               description="In inter mode, code every K-th layer on its own for random access (0: only the first)")
-    handle_percent: FloatProperty(name="Handles (%)", default=1.0, min=0.0, max=25.0,
-                                  description="In inter mode, the share of vertices sent as handles for layers that bend "
-                                              "or turn, which are then predicted by Laplacian editing (smaller streams "
+    handle_percent: FloatProperty(name="Handles up to (%)", default=8.0, min=0.0, max=25.0,
+                                  description="In inter mode, the most vertices sent as handles for layers that bend or "
+                                              "turn, which are then predicted by Laplacian editing: the encoder tries "
+                                              "1, 2, 4 … % up to this and keeps the smallest stream (smaller streams "
                                               "for articulated poses, slower decoding; 0: never)")
     target: EnumProperty(name="Target", items=TARGETS, default="PSNR", description="What the rate control aims for")
     target_psnr: FloatProperty(name="PSNR (dB)", default=60.0, min=20.0, max=80.0,
@@ -222,6 +223,7 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
 
     def _prepare(self, context, obj, settings):
         from ..core.sequence import compress_sequence, sequence_encoder
+        from ..core.sequence_codec import handle_ladder
 
         V, F, V_work, F_work = common.surface_arrays(obj, settings.close_holes)
         problem = source_problem(obj, settings.source)
@@ -249,8 +251,8 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
             return compress_sequence(
                 encoder, frames, psnr=settings.target_psnr if settings.target == "PSNR" else None,
                 bpvf=settings.target_bpvf if settings.target == "BPVF" else None, mode=settings.mode,
-                key_interval=settings.key_interval, handle_fraction=settings.handle_percent / 100, frame_start=frame_start,
-                fps=fps, models=models, progress=progress)
+                key_interval=settings.key_interval, handle_fractions=handle_ladder(settings.handle_percent / 100),
+                frame_start=frame_start, fps=fps, models=models, progress=progress)
 
         def apply(result):
             encoded, report = result
@@ -265,6 +267,7 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
             skipped = report["model_coding_skipped"]
             return (f"{report['layers_count']} layers, {report['bytes']} bytes ({report['bpvf']:.2f} bpvf), "
                     f"psnr {report['psnr']:.1f} dB, KG {report['kg_error']:.3f} %"
+                    + (f", {report['handles']} handles" if report["handles"] else "")
                     + (f"; layers coded as geometry, not as their deformation: {skipped}" if skipped else ""))
 
         return compute, apply

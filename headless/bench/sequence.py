@@ -61,7 +61,19 @@ def ours_at(encoder, frames, psnr, mode="inter", **options):
     return {"peer": f"OctaWave {mode}", "psnr_target": psnr, "bytes": report["bytes"], "bpvf": report["bpvf"],
             "bpvf_without_mesh": report["bpvf_without_mesh"], "psnr": report["psnr"], "kg_error": report["kg_error"],
             "image_layers": sum(layer["image_layer"] for layer in report["layers"]),
-            "handle_layers": sum(layer["handle_predicted"] for layer in report["layers"])}
+            "handle_layers": sum(layer["handle_predicted"] for layer in report["layers"]),
+            "handle_percent": 100 * report["handles"] / frames.shape[1]}
+
+
+def handle_rows(encoder, frames, name, peer, default):
+    """Rows comparing the ``default`` result (the handle-share ladder) with 1 % handles and none,
+    at the same psnr target."""
+    target = default["psnr_target"]
+    one_share = ours_at(encoder, frames, target, handle_fractions=(sequence_codec.HANDLE_FRACTION,))
+    linear = ours_at(encoder, frames, target, handle_fractions=(0.0,))
+    return [[name, peer, label, p["bpvf"], p["bpvf_without_mesh"], p["psnr"], p["handle_layers"]]
+            for label, p in ((f"on (chose {default['handle_percent']:.1f} % of 1–8 %)", default), ("on (1 %)", one_share),
+                             ("off", linear))]
 
 
 def plot(curves, path):
@@ -94,7 +106,7 @@ def speed_rows(args):
     encoder = sequence_encoder(V, F, S, len(V), size=257)
     step = sequence_codec.step_for_psnr(d, 60.0)
     rows = []
-    for label, fraction in (("on (default)", sequence_codec.HANDLE_FRACTION), ("off", 0.0)):
+    for label, fraction in (("on (1 %)", sequence_codec.HANDLE_FRACTION), ("off", 0.0)):
         encode = decode = 0.0
         for _ in range(3):  # best of 3: the machine is shared
             started = time.perf_counter()
@@ -137,9 +149,7 @@ def run(args):
             summary.append([name, peer["peer"], peer["psnr"], peer["bpvf"], mine["bpvf"], mine["bpvf"] / peer["bpvf"],
                             f"≤ {share:g}", "yes" if mine["bpvf"] <= share * peer["bpvf"] else "no"])
             if bits == 8:
-                linear = ours_at(encoder, frames, peer["psnr"], handle_fraction=0.0)
-                handles += [[name, label, p["bpvf"], p["bpvf_without_mesh"], p["psnr"], p["handle_layers"]]
-                            for label, p in (("on (1 % handles)", mine), ("off", linear))]
+                handles += handle_rows(encoder, frames, name, peer["peer"], mine)
         for peer in pca:
             if peer["components"] == 12:
                 mine = ours_at(encoder, frames, psnr_for_kg(frames, peer["kg_error"]))
@@ -150,12 +160,13 @@ def run(args):
             mine = ours_at(encoder, frames, packed["psnr"])
             summary.append([name, packed["peer"], packed["psnr"], packed["bpvf"], mine["bpvf"],
                             mine["bpvf"] / packed["bpvf"], "≤ 1/3", "yes" if mine["bpvf"] <= packed["bpvf"] / 3 else "no"])
+            handles += handle_rows(encoder, frames, name, packed["peer"], mine)
     tables.append({"title": "Targets: our bpvf at the peer's psnr (rate control on psnr)",
                    "columns": ["sequence", "peer", "psnr (dB)", "peer bpvf", "our bpvf", "ratio", "goal", "met"],
                    "rows": summary})
-    tables.append({"title": "Handle prediction on and off, rate control at Draco 8-bit's psnr",
-                   "columns": ["sequence", "handle prediction", "bpvf", "bpvf w/o mesh chunk", "psnr (dB)",
-                               "handle-predicted layers"], "rows": handles})
+    tables.append({"title": "Handle prediction: the default handle shares, 1 % only, and off (rate control at a peer's psnr)",
+                   "columns": ["sequence", "at the psnr of", "handle prediction", "bpvf", "bpvf w/o mesh chunk",
+                               "psnr (dB)", "handle-predicted layers"], "rows": handles})
     path = plot(curves, os.path.join(args.plots, "sequence_rd.png"))
     if path:
         print(f"plot: {path}")

@@ -171,12 +171,49 @@ def test_rate_control_search_by_false_position(sphere, monkeypatch, shape):
             return SimpleNamespace(decoded=psnr_at(step), data=b"", step=step)
 
     monkeypatch.setattr(sc, "sequence_errors", lambda frames, decoded: {"psnr": decoded})
-    found = sc.encode_for_target(Encoder(), frames, psnr=60.0).step
+    found = sc.encode_for_target(Encoder(), frames, psnr=60.0, handle_fractions=(0.01,)).step
     assert found <= crossing * (1 + 1e-12) and psnr_at(found) >= 60.0
     if shape == "affine":
         assert len(tries) <= 5 and psnr_at(found) <= 60.01
     else:  # the Illinois weights make some tries off-centre: within twice the bisection's bracket
         assert len(tries) <= 2 + 10 and crossing / found <= 4.0 ** (2.0 ** -9)
+
+
+def test_handle_ladder_doubles_from_one_percent_up_to_the_most():
+    assert sc.handle_ladder(0.08) == (0.01, 0.02, 0.04, 0.08) == sc.HANDLE_FRACTIONS
+    assert sc.handle_ladder(0.03) == (0.01, 0.02, 0.03)
+    assert sc.handle_ladder(0.01) == (0.01,) and sc.handle_ladder(0.005) == (0.005,)
+    assert sc.handle_ladder(0.0) == (0.0,)
+    with pytest.raises(ValueError, match="between 0 and 0.25"):
+        sc.handle_ladder(0.3)
+
+
+def test_rate_control_picks_the_handle_share_with_the_fewest_bytes_at_the_target(sphere, monkeypatch):
+    """More handles raise the psnr at a given step, so shares must be compared where each
+    reaches the target: here 4 % is cheapest there (1 % is cheapest at any one step), and
+    the climb stops at 8 %, which costs more."""
+    from types import SimpleNamespace
+
+    frames = sphere[0][None]
+    crossing = sc.step_for_psnr(bbox_diagonal(frames[0]), 60.0)
+    extra = {0.01: 500, 0.02: 200, 0.04: 0, 0.08: 300}
+    tries = []
+
+    class Encoder:
+        def encode(self, frames, step, handle_fraction=None, **options):
+            tries.append(handle_fraction)
+            gain = 3.0 * np.log2(handle_fraction / 0.01) if handle_fraction else 0.0
+            psnr = 60.0 - 20.0 * np.log10(step / crossing) + gain
+            return SimpleNamespace(decoded=psnr, data=bytes(int(1000 * psnr) + extra.get(handle_fraction, 0)),
+                                   fraction=handle_fraction)
+
+    monkeypatch.setattr(sc, "sequence_errors", lambda frames, decoded: {"psnr": decoded})
+    found = sc.encode_for_target(Encoder(), frames, psnr=60.0, handle_fractions=(0.01, 0.02, 0.04, 0.08))
+    assert found.fraction == 0.04 and 60.0 <= found.decoded <= 60.01
+    assert sorted(set(tries)) == [0.01, 0.02, 0.04, 0.08] and tries.index(0.02) > tries.index(0.01)
+    tries.clear()  # intra layers take no handles: one search
+    assert sc.encode_for_target(Encoder(), frames, psnr=60.0, mode="intra").fraction == 0.0
+    assert set(tries) == {0.0}
 
 
 def test_report_counts_every_byte(sphere, encoder):
