@@ -34,7 +34,7 @@ _IDENTITY, _TRAVERSAL, _EDGEBREAKER = 0, 1, 2  # vertex order kinds (Edgebreaker
 # A walk decodes one Python step per triangle (about 1.2 µs): up to 2^19 vertices that is at most
 # about 1.2 s, and larger meshes use the vectorized fan coder, so no small stream can ask for more.
 MAX_WALKED_VERTICES = 1 << 19
-_STEPS, _LEVELS = 0, 1  # position kinds
+_STEPS, _LEVELS, _NO_POSITIONS = 0, 1, 2  # position kinds (none: version 8 sequence streams without image layers)
 
 
 def max_levels(n):
@@ -201,10 +201,11 @@ def _positions(order, F, q):
     return positions
 
 
-def encode_mesh(F, UV, bits=UV_BITS):
+def encode_mesh(F, UV, bits=UV_BITS, with_positions=True):
     """Payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2)
     quantized to ``bits`` (1–16) per coordinate: the smallest of the Edgebreaker and fan codings,
-    positions following each one's vertex order."""
+    positions following each one's vertex order. Without positions (a sequence stream none of
+    whose layers has an image part) the same connectivity goes alone."""
     F = np.asarray(F, dtype=np.int64)
     n = len(UV)
     if len(F) > 2 * n:
@@ -220,8 +221,11 @@ def encode_mesh(F, UV, bits=UV_BITS):
         walked = _edgebreaker(F, n)
         if walked is not None:
             candidates.append(walked)
-    body = min((connectivity + _positions(order, F, q) for order, connectivity in candidates), key=len)
-    return struct.pack("<IIB", n, len(F), bits) + body
+    connectivity, positions = min(((connectivity, _positions(order, F, q)) for order, connectivity in candidates),
+                                  key=lambda parts: len(parts[0]) + len(parts[1]))
+    if not with_positions:  # the same connectivity either way, so both decode to the same faces
+        positions = struct.pack("<B", _NO_POSITIONS)
+    return struct.pack("<IIB", n, len(F), bits) + connectivity + positions
 
 
 def _fan_faces(r, n, m):
@@ -253,9 +257,10 @@ def _walked_faces(r, n, m):
         raise OwvError(f"mesh chunk: {error}") from None
 
 
-def decode_mesh(payload, vertices, version=VERSION):
+def decode_mesh(payload, vertices, version=VERSION, positions_optional=False):
     """``(F, UV)`` from a payload of a format ``version`` stream, every field checked against the
-    expected vertex count."""
+    expected vertex count; ``UV`` is None for a chunk without positions, which only a caller
+    with ``positions_optional`` (a sequence decoder) accepts."""
     r = Reader(payload, "mesh")
     n, m, bits = r.unpack("<IIB")
     if n != vertices or m > 2 * n or not 1 <= bits <= 16:  # genus 0, open or closed: m ≤ 2n − 4
@@ -274,6 +279,10 @@ def decode_mesh(payload, vertices, version=VERSION):
     F = order[faces]
     (positions,) = r.unpack("<B")
     q = np.empty((n, 2), dtype=np.int64)
+    if positions == _NO_POSITIONS and version >= 8 and positions_optional:
+        if r.offset != len(payload):
+            raise OwvError(f"mesh chunk has {len(payload) - r.offset} trailing bytes")
+        return F, None
     if positions == _STEPS:
         q[order] = np.stack([np.cumsum(_unpack(r, n)), np.cumsum(_unpack(r, n))], axis=1)
     elif positions == _LEVELS and n:
@@ -286,7 +295,8 @@ def decode_mesh(payload, vertices, version=VERSION):
                            f"(at most {max_levels(n)} for {n} vertices)")
         q = predictor.positions(q)
     else:
-        raise OwvError(f"mesh chunk has an unknown position kind {positions}")
+        raise OwvError("mesh chunk sends no vertex positions, which this stream needs" if positions == _NO_POSITIONS
+                       and version >= 8 else f"mesh chunk has an unknown position kind {positions}")
     if n and (q.min() < 0 or q.max() >= 2 ** bits):
         raise OwvError("mesh chunk has vertex positions outside the square")
     if r.offset != len(payload):

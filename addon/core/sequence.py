@@ -70,7 +70,7 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
                                                    handle_fractions=handle_fractions, **options)
     T, n = frames.shape[:2]
     errors = sequence_errors(frames, encoded.decoded)
-    mesh_bytes = len(encoder.mesh_payload) + 12
+    mesh_bytes = encoded.mesh_bytes
     layers = [{"layer": info.index, "intra": info.intra, "image_layer": bool(info.image_ratio), "bytes": info.bytes,
                "bpv": 8.0 * info.bytes / n, "psnr": layer_psnr, "model_coded": info.model,
                "handle_predicted": info.handle_predicted}

@@ -129,8 +129,10 @@ class EncodedSequence:
     header: SequenceHeader
     layers: list  # LayerInfo per layer
     decoded: np.ndarray  # (T, n, 3) what the decoder will produce
+    mesh_bytes: int = 0  # of the MESH chunk (without positions when no layer has an image part)
     handle_bytes: int = 0  # of the HNDL chunk (0: no layer is handle-predicted)
     handle_count: int = 0  # handles listed in it
+    dropped_images: bool = False  # smaller coded without the image layers it first chose
 
 
 @dataclass
@@ -455,11 +457,42 @@ class SequenceEncoder:
         self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
         self.size = size
+        self._mesh_input = (F, uv)
+        self._bare_mesh_payload = None
 
-    def encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
-               image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None,
-               handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING):
+    @property
+    def bare_mesh_payload(self):
+        """The ``MESH`` payload without unfolded positions, for streams without image layers."""
+        if self._bare_mesh_payload is None:
+            F, uv = self._mesh_input
+            self._bare_mesh_payload = mesh_chunk.encode_mesh(np.asarray(F, dtype=np.int64), uv,
+                                                             mesh_chunk.uv_bits_for(self.size), with_positions=False)
+        return self._bare_mesh_payload
+
+    def encode(self, frames, step, image_ratios=WAVELET_RATIOS, **options):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.
+
+        A stream none of whose layers has an image part sends no unfolded positions (cactus:
+        5.1 of the ``MESH`` chunk's 14.4 KB). When the image layers chosen layer by layer save
+        less than that (fine steps, where the per-vertex residual carries the layer), the
+        sequence is also coded without them and the smaller stream is kept.
+
+        Keyword options are those of :meth:`_encode`.
+        """
+        encoded, saved_bits = self._encode(frames, step, image_ratios=image_ratios, **options)
+        if any(info.image_ratio for info in encoded.layers):
+            if saved_bits < 8 * (len(self.mesh_payload) - len(self.bare_mesh_payload)):
+                plain, _ = self._encode(frames, step, image_ratios=(), **options)
+                if len(plain.data) < len(encoded.data):
+                    plain.dropped_images = True
+                    return plain
+        return encoded
+
+    def _encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
+                image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None,
+                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING):
+        """Code ``frames`` (T, n, 3) with vertex quantizer ``step``: ``(EncodedSequence, the bits
+        its image layers saved by the entropy estimate)``.
 
         ``smoothing``: neighbour-averaging passes over the differences an inter layer is
         predicted from (0: the raw decoded layers, as format version 4 predicts).
@@ -502,6 +535,7 @@ class SequenceEncoder:
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         losing = {}  # group → its handle trials lost in a row
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
+        saved_bits = 0.0
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
@@ -526,9 +560,9 @@ class SequenceEncoder:
                 else:
                     group, *_ = indices = _reference_indices(k, header, models)
                     coefficients, prediction, smoothed = _best_predictor(indices, decoded, smoother, target)
-                payload, decoded[k], ratio = self._code_residual(k, intra, coefficients, prediction, target, step,
-                                                                 image_ratios, fine=intra and mode == "inter",
-                                                                 smoothed=smoothed)
+                payload, decoded[k], ratio, saved = self._code_residual(
+                    k, intra, coefficients, prediction, target, step, image_ratios, fine=intra and mode == "inter",
+                    smoothed=smoothed)
                 if predictor is not None and intra and k + 1 < len(frames) and not _is_intra(k + 1, header):
                     predictor.prepare(k, decoded[k])  # the group's inter layers may try handles
                 if (predictor is not None and not intra and group not in uneditable
@@ -544,21 +578,24 @@ class SequenceEncoder:
                         won = len(trial[0]) < len(payload)
                         losing[group] = 0 if won else losing.get(group, 0) + 1
                         if won:
-                            payload, decoded[k], ratio = trial
+                            payload, decoded[k], ratio, saved = trial
                             edited.append(group)
+                saved_bits += saved
                 data += owv_stream.chunk("FRAM", payload)
                 infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data),
                                        handle_predicted=bool(payload[4] & _HANDLES)))
             if progress:
                 progress((k + 1) / len(frames), f"layer {k + 1} of {len(frames)}")
         head = bytearray(owv_stream.header_bytes() + owv_stream.chunk("SEQH", _header_payload(header)))
-        head += owv_stream.chunk("MESH", self.mesh_payload)
+        imaged = any(info.image_ratio for info in infos)
+        mesh = owv_stream.chunk("MESH", self.mesh_payload if imaged else self.bare_mesh_payload)
+        head += mesh
         handle_chunk = owv_stream.chunk("HNDL", model_layers.pack_indices(handles)) if edited else b""
         head += handle_chunk
         for info in infos:
             info.end += len(head)
-        return EncodedSequence(bytes(head + data), header, infos, decoded, len(handle_chunk),
-                               len(handles) if edited else 0)
+        return EncodedSequence(bytes(head + data), header, infos, decoded, len(mesh), len(handle_chunk),
+                               len(handles) if edited else 0), saved_bits
 
     def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios,
                            smoothed):
@@ -575,7 +612,8 @@ class SequenceEncoder:
                        fine=False, smoothed=False):
         """The cheapest of: vertex residual only, or an image layer at each ratio plus the rest.
 
-        Candidates are ranked by an entropy estimate, so only the chosen one is packed.
+        Candidates are ranked by an entropy estimate, so only the chosen one is packed. Returns
+        the payload, the decoded layer, the image ratio (0: none) and the bits the image saved.
         ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
         at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers); ``smoothed``: the predictor
         combines smoothed references (:func:`_differences`).
@@ -596,7 +634,7 @@ class SequenceEncoder:
             if len(candidates) > 1 and bits > candidates[-1][0]:
                 break
             candidates.append((bits, ratio, (image_step, q, approximation), qv))
-        _, ratio, image, qv = min(candidates, key=lambda c: c[0])
+        bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
                  | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0))
         payload = struct.pack("<IBB", k, flags, coefficients.shape[1])
@@ -608,7 +646,7 @@ class SequenceEncoder:
             image_step, q, approximation = image
             payload += struct.pack("<f", image_step) + _pack_ints(q)
         payload += _pack_ints(qv.ravel())
-        return payload, prediction + approximation + qv * step, ratio
+        return payload, prediction + approximation + qv * step, ratio, candidates[0][0] - bits
 
 
 def _estimated_bits(values, block=4096):
@@ -650,7 +688,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
 
     In inter mode the search runs for each share of ``handle_fractions`` in turn (ascending,
     see :func:`handle_ladder`) while the stream shrinks, each from the step the previous one
-    found and within a factor of 1.5 of it (3-6 tries). Streams are compared at the target,
+    found and within a factor of 1.5 of it (5-10 more tries). Streams are compared at the target,
     not at one step: at a given step more handles also raise the psnr (cactus at 1.3e-4:
     84.1 dB with 1 %, 86.8 dB with 8 %).
     """
@@ -660,6 +698,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
     fractions = tuple(handle_fractions) if options.get("mode", "inter") == "inter" else (0.0,)
     expected_tries = iterations + 3 + 6 * (len(fractions) - 1)
     attempts = []
+    plain_below = {}  # handle share → the coarsest step whose stream came out better without image layers
 
     def attempt(step, fraction):
         """``(encoded, margin)``: how far the result is on the good side of the target (≥ 0: reached)."""
@@ -668,7 +707,13 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
             options["progress"] = lambda done, message: report(
                 min((len(attempts) - 1 + done) / expected_tries, 0.99),
                 f"rate control, try {len(attempts)} (step {step:.3g}, {100 * fraction:g} % handles): {message}")
-        encoded = encoder.encode(frames, step, handle_fraction=fraction, **options)
+        # Image layers pay less the finer the step: below a step whose stream was smaller
+        # without them, code without them at once rather than both ways.
+        plain = step <= plain_below.get(fraction, 0.0) and options.get("image_ratios", WAVELET_RATIOS)
+        encoded = encoder.encode(frames, step, handle_fraction=fraction, **dict(options, image_ratios=())
+                                 if plain else options)
+        if encoded.dropped_images:
+            plain_below[fraction] = max(step, plain_below.get(fraction, 0.0))
         if psnr is not None:
             return encoded, sequence_errors(frames, encoded.decoded)["psnr"] - psnr
         return encoded, (bpvf - 8.0 * len(encoded.data) / (T * n)) / bpvf
@@ -780,7 +825,7 @@ def decode_sequence(data, progress=None):
     header, lay = _read_header(chunks[0][1], version)
     if len(chunks) < 2 or chunks[1][0] != "MESH":
         raise OwvError("sequence stream has no mesh chunk after its header")
-    faces, uv = mesh_chunk.decode_mesh(chunks[1][1], header.vertices, version)
+    faces, uv = mesh_chunk.decode_mesh(chunks[1][1], header.vertices, version, positions_optional=True)
     n = header.vertices
     predictor = None
     if len(chunks) > 2 and chunks[2][0] == "HNDL":
@@ -806,7 +851,7 @@ def decode_sequence(data, progress=None):
     too_costly = solve_budget_problem(n, model_coded.values(), edited)
     if too_costly:
         raise OwvError(too_costly)
-    R = readback_matrix_uv(uv, header.size)
+    R = readback_matrix_uv(uv, header.size) if uv is not None else None  # None: no layer has an image part
     smoother = _Smoother(faces, n, header.smoothing) if header.smoothing and header.mode == "inter" else None
     frames = np.empty((len(frame_chunks), n, 3))
     deformers = {}
@@ -864,6 +909,8 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         except (ValueError, RuntimeError) as error:
             raise OwvError(f"layer {k} cannot be handle-predicted: {error}") from None
     if flags & _IMAGE:
+        if R is None:
+            raise OwvError(f"layer {k} has an image part, but the stream sends no unfolded positions")
         (image_step,) = r.unpack("<f")
         if not (np.isfinite(image_step) and image_step > 0):
             raise OwvError(f"layer {k} has an invalid image quantizer step")

@@ -214,3 +214,20 @@ def test_a_face_continuing_a_fan_it_does_not_share_is_refused(monkeypatch, fans_
     monkeypatch.setattr(mesh_chunk, "_traversal", lambda n, F: np.arange(n))
     with pytest.raises(OwvError, match="continuing a fan"):
         decode_mesh(encode_mesh(F, UV), len(UV))
+
+
+def test_a_chunk_without_positions_decodes_to_the_same_faces_only_where_positions_are_optional():
+    V, F = icosphere(2)
+    UV = np.random.default_rng(3).uniform(-1, 1, (len(V), 2))
+    full, bare = encode_mesh(F, UV, 9), encode_mesh(F, UV, 9, with_positions=False)
+    assert len(bare) < len(full) and bare[:-1] == full[:len(bare) - 1]  # the same connectivity bytes
+    F_full, _ = decode_mesh(full, len(V))
+    F_bare, UV_bare = decode_mesh(bare, len(V), positions_optional=True)
+    np.testing.assert_array_equal(F_bare, F_full)
+    assert UV_bare is None
+    with pytest.raises(OwvError, match="sends no vertex positions, which this stream needs"):
+        decode_mesh(bare, len(V))
+    with pytest.raises(OwvError, match="unknown position kind 2"):
+        decode_mesh(bare, len(V), version=7, positions_optional=True)
+    with pytest.raises(OwvError, match="trailing bytes"):
+        decode_mesh(bare + b"\0", len(V), positions_optional=True)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from addon.core import mesh_chunk
+from addon.core import mesh_chunk, owv_stream
 from addon.core import sequence_codec as sc
 from addon.core.bake import readback_matrix_uv
 from addon.core.close_holes import close_holes, fill_matrix
@@ -45,11 +45,40 @@ def test_image_size_grows_with_the_vertex_count():
 
 
 def test_unfolded_positions_are_sent_at_a_quarter_pixel_and_read_back_as_decoded(sphere, encoder):
-    frames = wobble(sphere[0], layers=2)
-    decoded = sc.decode_sequence(encoder.encode(frames, 1e-3).data)
+    encoded, _ = encoder._encode(wobble(sphere[0]), 1e-3)  # keeping its image layers (encode drops them here)
+    assert any(info.image_ratio for info in encoded.layers)
+    decoded = sc.decode_sequence(encoded.data)
     levels = 2 ** mesh_chunk.uv_bits_for(33) - 1  # 255 levels across the 32 pixels of a 33² image
     assert np.allclose(np.rint((decoded.uv + 1) / 2 * levels), (decoded.uv + 1) / 2 * levels, atol=1e-9)
     np.testing.assert_array_equal(encoder.R.toarray(), readback_matrix_uv(decoded.uv, 33).toarray())
+
+
+def test_a_stream_whose_image_layers_save_less_than_the_positions_cost_drops_both(sphere, encoder):
+    """Here the image layers save 43 bytes by the estimate and the positions cost 694: the
+    stream comes without either, smaller, and decodes to the same faces without positions."""
+    frames = wobble(sphere[0])
+    with_images, saved_bits = encoder._encode(frames, 1e-3)
+    positions = len(encoder.mesh_payload) - len(encoder.bare_mesh_payload)
+    assert any(info.image_ratio for info in with_images.layers) and saved_bits < 8 * positions
+    encoded = encoder.encode(frames, 1e-3)
+    assert not any(info.image_ratio for info in encoded.layers) and len(encoded.data) < len(with_images.data)
+    assert encoded.mesh_bytes == len(encoder.bare_mesh_payload) + 12 == with_images.mesh_bytes - positions
+    decoded = sc.decode_sequence(encoded.data)
+    assert decoded.uv is None
+    np.testing.assert_array_equal(decoded.faces, sc.decode_sequence(with_images.data).faces)
+    np.testing.assert_array_equal(decoded.frames, encoded.decoded)
+    assert encoder.encode(frames, 1e-3).data == encoded.data  # deterministic
+    for layer in encoded.layers:  # every prefix ending at a layer still decodes
+        assert len(sc.decode_sequence(encoded.data[:layer.end]).frames) == layer.index + 1
+
+
+def test_an_image_layer_in_a_stream_without_positions_is_refused(sphere, encoder):
+    with_images, _ = encoder._encode(wobble(sphere[0]), 1e-3)
+    chunks = owv_stream.read_chunks(with_images.data)
+    forged = owv_stream.header_bytes() + b"".join(
+        owv_stream.chunk(kind, encoder.bare_mesh_payload if kind == "MESH" else payload) for kind, payload, _ in chunks)
+    with pytest.raises(OwvError, match="has an image part, but the stream sends no unfolded positions"):
+        sc.decode_sequence(forged)
 
 
 def test_decoder_reproduces_the_encoders_layers_exactly(sphere, encoder):
@@ -168,7 +197,7 @@ def test_rate_control_search_by_false_position(sphere, monkeypatch, shape):
     class Encoder:
         def encode(self, frames, step, **options):
             tries.append(step)
-            return SimpleNamespace(decoded=psnr_at(step), data=b"", step=step)
+            return SimpleNamespace(decoded=psnr_at(step), data=b"", step=step, dropped_images=False)
 
     monkeypatch.setattr(sc, "sequence_errors", lambda frames, decoded: {"psnr": decoded})
     found = sc.encode_for_target(Encoder(), frames, psnr=60.0, handle_fractions=(0.01,)).step
@@ -205,7 +234,7 @@ def test_rate_control_picks_the_handle_share_with_the_fewest_bytes_at_the_target
             gain = 3.0 * np.log2(handle_fraction / 0.01) if handle_fraction else 0.0
             psnr = 60.0 - 20.0 * np.log10(step / crossing) + gain
             return SimpleNamespace(decoded=psnr, data=bytes(int(1000 * psnr) + extra.get(handle_fraction, 0)),
-                                   fraction=handle_fraction)
+                                   fraction=handle_fraction, dropped_images=False)
 
     monkeypatch.setattr(sc, "sequence_errors", lambda frames, decoded: {"psnr": decoded})
     found = sc.encode_for_target(Encoder(), frames, psnr=60.0, handle_fractions=(0.01, 0.02, 0.04, 0.08))
@@ -585,13 +614,13 @@ def test_each_groups_editor_is_factorized_once_ahead_of_its_trials(bending, enco
     monkeypatch.setattr(sc, "in_background", lambda *call: events.append("factorize") or start(*call))
     monkeypatch.setattr(sc.SequenceEncoder, "_code_with_handles",
                         lambda self, k, *args: events.append(k) or trial(self, k, *args))
-    encoded = encoder.encode(np.concatenate([bending, bending]), 1e-3, key_interval=6)
+    encoded = encoder.encode(np.concatenate([bending, bending]), 1e-3, key_interval=6, image_ratios=())
     assert events[0] == "factorize" and events.index("factorize", 1) < events.index(7)
     assert events.count("factorize") == len(built) == 2  # groups 0 and 6, once each
     np.testing.assert_array_equal(built, encoded.decoded[[0, 6], 0])  # each group's decoded rest layer
     assert sum(layer.handle_predicted for layer in encoded.layers) >= 2
     monkeypatch.setenv("OCTAWAVE_THREADS", "2" if threads == "1" else "1")
-    assert encoder.encode(np.concatenate([bending, bending]), 1e-3, key_interval=6).data == encoded.data
+    assert encoder.encode(np.concatenate([bending, bending]), 1e-3, key_interval=6, image_ratios=()).data == encoded.data
 
 
 @pytest.mark.parametrize("threads", ["1", "2"])

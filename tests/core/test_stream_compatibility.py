@@ -1,6 +1,6 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format versions 4, 5, 6 and 7 and are never rewritten to
+The files in ``streams/`` were written at format versions 4 to 8 and are never rewritten to
 make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
 steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
 decoder's arithmetic changed, and streams users already have would decode differently. Only a
@@ -22,7 +22,7 @@ from tests.core.test_sequence_codec import wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8"}  # the version 4 files kept their first names
 
 
 def still(version):
@@ -36,8 +36,10 @@ def moving(version):
 # FRAM flags of the golden sequence streams: intra at the fine step (9); handles and an image
 # layer (6), on smoothed references (22); linear only (0), on smoothed references (16). In the
 # version 6 stream layer 1's vertex residuals are a block of Huffman-coded triples; the version
-# 7 streams' MESH chunks are Edgebreaker walks.
-MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16]}
+# 7 streams' MESH chunks are Edgebreaker walks; the version 8 sequence has no image layer
+# (handles alone: 4, 20), so its MESH chunk sends no unfolded positions.
+MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
+                8: [9, 4, 20, 16, 16]}
 
 
 def _decoded_still(data):
@@ -69,12 +71,13 @@ def test_a_sequence_stream_decodes_as_it_did(version):
     assert decoded.header.smoothing == (0 if version == 4 else sequence_codec.SMOOTHING)
     flags = [payload[4] for kind, payload, _ in owv_stream.read_chunks(data) if kind == "FRAM"]
     assert flags == MOVING_FLAGS[version]
+    assert (decoded.uv is None) == (version >= 8)
 
 
 @pytest.mark.parametrize("relabelled, reason", [(5, "integer block of unknown kind 32"),
-                                                (6, "unknown vertex order kind 2")])
+                                                (6, "unknown vertex order kind 2"), (7, "unknown position kind 2")])
 def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_came_later(relabelled, reason):
-    source = moving(relabelled + 1).read_bytes()  # Huffman blocks came with version 6, walked meshes with 7
+    source = moving(relabelled + 1).read_bytes()  # Huffman blocks came with 6, walked meshes with 7, bare ones with 8
     data = source[:4] + relabelled.to_bytes(2, "little") + source[6:]  # the CRCs do not cover the version
     with pytest.raises(owv_stream.OwvError, match=reason):
         sequence_codec.decode_sequence(data)
@@ -95,7 +98,7 @@ def _write():
     np.savez_compressed(f"{STILL}.npz", layers=layers, faces=decoded.faces, uv=decoded.uv,
                         vertices=decoded.original_mesh()[0])
     V, F = icosphere(3)
-    S = V / np.linalg.norm(V, axis=1, keepdims=True)  # layers 1 and 2 are handle-predicted with image layers
+    S = V / np.linalg.norm(V, axis=1, keepdims=True)  # layers 1 and 2 are handle-predicted
     encoded = sequence_encoder(V, F, S, len(V), size=33).encode(wobble(V, layers=5), 3e-4, handle_fraction=0.1)
     MOVING.write_bytes(encoded.data)
     decoded = sequence_codec.decode_sequence(encoded.data)
