@@ -687,7 +687,8 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
     the step, so neither search finds the best step exactly).
 
     In inter mode the search runs for each share of ``handle_fractions`` in turn (ascending,
-    see :func:`handle_ladder`) while the stream shrinks, each from the step the previous one
+    see :func:`handle_ladder`) while the result improves (fewer bytes at a psnr target, a
+    higher psnr within a rate), each from the step the previous one
     found and within a factor of 1.5 of it (5-10 more tries). Streams are compared at the target,
     not at one step: at a given step more handles also raise the psnr (cactus at 1.3e-4:
     84.1 dB with 1 %, 86.8 dB with 8 %).
@@ -718,6 +719,12 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
             return encoded, sequence_errors(frames, encoded.decoded)["psnr"] - psnr
         return encoded, (bpvf - 8.0 * len(encoded.data) / (T * n)) / bpvf
 
+    def better(a, b):
+        """At a psnr target fewer bytes win; within a rate, the higher psnr."""
+        if psnr is not None:
+            return len(a.data) < len(b.data)
+        return sequence_errors(frames, a.decoded)["psnr"] > sequence_errors(frames, b.decoded)["psnr"]
+
     start = step_for_psnr(bbox_diagonal(frames[0]), psnr if psnr is not None else 60.0)
     try:
         best, step = _search_step(lambda s: attempt(s, fractions[0]), start, 4.0, iterations, psnr is not None)
@@ -729,7 +736,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
             trial, trial_step = _search_step(lambda s: attempt(s, fraction), step, 1.5, iterations, psnr is not None)
         except TargetOutOfReach:
             break
-        if len(trial.data) >= len(best.data):
+        if not better(trial, best):
             break
         best, step = trial, trial_step
     return best

@@ -240,6 +240,9 @@ def test_rate_control_picks_the_handle_share_with_the_fewest_bytes_at_the_target
     found = sc.encode_for_target(Encoder(), frames, psnr=60.0, handle_fractions=(0.01, 0.02, 0.04, 0.08))
     assert found.fraction == 0.04 and 60.0 <= found.decoded <= 60.01
     assert sorted(set(tries)) == [0.01, 0.02, 0.04, 0.08] and tries.index(0.02) > tries.index(0.01)
+    within_rate = sc.encode_for_target(Encoder(), frames, bpvf=8 * 60_000 / len(frames[0]),
+                                       handle_fractions=(0.01, 0.02, 0.04, 0.08))
+    assert within_rate.fraction == 0.04 and len(within_rate.data) <= 60_000  # the highest psnr at that rate
     tries.clear()  # intra layers take no handles: one search
     assert sc.encode_for_target(Encoder(), frames, psnr=60.0, mode="intra").fraction == 0.0
     assert set(tries) == {0.0}
