@@ -318,7 +318,9 @@ def _least_squares(M, y):
     strength, basis = np.linalg.eigh(M.T @ M)
     kept = strength > 1e-18 * strength[-1]
     basis = basis[:, kept]
-    return basis @ ((basis.T @ (M.T @ y)) / strength[kept]) / scale
+    # Mᵀy through einsum, not BLAS: OpenBLAS splits this long reduction over its threads for
+    # some widths, which made the stream depend on how many it has.
+    return basis @ ((basis.T @ np.einsum("ij,i->j", M, y)) / strength[kept]) / scale
 
 
 def _fit_predictor(indices, layers, target, smoother=None):

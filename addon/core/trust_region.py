@@ -14,7 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .threads import chunks, thread_map
-from .vector import corner_columns, cross, cross_columns, dot_columns
+from .vector import corner_columns, cross, cross_columns, dot, dot_columns
 
 
 @dataclass
@@ -206,7 +206,7 @@ def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
     r = g.copy()
     y = M.solve(r)
     d = -y
-    ry = r @ y
+    ry = dot(r, y)
     ry0 = ry
     zMz, zMd, dMd = 0.0, 0.0, ry  # zᵀMz, zᵀMd, dᵀMd
 
@@ -219,7 +219,7 @@ def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
     scaled = np.empty_like(g)
     for iteration in range(max_iterations):
         Hd = H @ d
-        curvature = d @ Hd
+        curvature = dot(d, Hd)
         if curvature <= 0:
             return to_boundary(), iteration + 1, True
         alpha = ry / curvature
@@ -229,7 +229,7 @@ def steihaug_cg(H, g, radius, M, max_iterations, tolerance):
         z += np.multiply(alpha, d, out=scaled)
         r += np.multiply(alpha, Hd, out=scaled)
         M.solve(r, out=y)
-        ry_next = r @ y
+        ry_next = dot(r, y)
         if ry_next <= tolerance ** 2 * ry0:  # residual in the preconditioner's norm
             return z, iteration + 1, False
         beta = ry_next / ry
@@ -292,7 +292,7 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
             g[held] = 0.0
             H = _hold(H, held)
         M = VertexBlockPreconditioner(H)
-        report.gradient_norm = float(np.sqrt(g @ M.solve(g)))
+        report.gradient_norm = np.sqrt(dot(g, M.solve(g)))
         if radius is None:  # first step: the full Newton step, limited only by flips
             radius = np.inf
         while True:
@@ -302,14 +302,14 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
             limit = min(1.0, FLIP_MARGIN * first_flip(S, D, energy.F))
             z = z * limit
             D = np.einsum("nik,nk->ni", T, z.reshape(-1, 2))
-            predicted = -(g @ z + 0.5 * z @ (H @ z))
+            predicted = -(dot(g, z) + 0.5 * dot(z, H @ z))
             trial = S + D
             trial /= np.linalg.norm(trial, axis=1, keepdims=True)
             if movable is not None:
                 trial[~movable] = S[~movable]  # exactly: re-normalizing moves a unit vector's last bit
             trial_value = energy.value(trial)
             rho = (value - trial_value) / predicted if predicted > 0 else -1.0
-            step = np.sqrt(z @ M.apply(z))
+            step = np.sqrt(dot(z, M.apply(z)))
             if rho < 0.25:
                 radius = 0.25 * min(step, radius)
             elif rho > 0.75 and on_boundary:

@@ -1,3 +1,7 @@
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -59,3 +63,32 @@ def test_with_one_thread_in_background_calls_only_when_the_result_is_asked_for(m
     for _ in range(2):  # the error again, from the one call
         with pytest.raises(ZeroDivisionError):
             failing.result()
+
+
+BLAS_SCRIPT = """
+import hashlib, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from addon.core.parameterize import parameterize
+from addon.core.sequence_codec import _least_squares
+from tests.meshdata import load
+V, F = load(sys.argv[2])
+S, _ = parameterize(V, F)
+rng = np.random.default_rng(0)
+fits = [_least_squares(np.asfortranarray(rng.random((5261, p))), rng.random(5261)) for p in range(4, 20)]
+print(hashlib.sha1(S.tobytes() + b"".join(fit.tobytes() for fit in fits)).hexdigest())
+"""
+
+
+def test_results_do_not_depend_on_how_many_threads_blas_has(data):
+    """OpenBLAS splits long dot products and some long matrix-vector reductions over its threads;
+    the parameterization's and the sequence predictor's sums avoid it, so the map and the
+    streams are the same bits on a machine with another number of cores (before: the 5k-vertex
+    head took other trust-region steps with one BLAS thread than with two)."""
+    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    mesh = data("meshes", "decimated-max.obj")
+    digests = {subprocess.run([sys.executable, "-c", BLAS_SCRIPT, repo, mesh], capture_output=True, text=True, check=True,
+                              env={**os.environ, "OPENBLAS_NUM_THREADS": threads, "OCTAWAVE_THREADS": threads},
+                              timeout=120).stdout
+               for threads in ("1", "2")}
+    assert len(digests) == 1, digests
