@@ -35,6 +35,7 @@ _IDENTITY, _TRAVERSAL, _EDGEBREAKER = 0, 1, 2  # vertex order kinds (Edgebreaker
 # about 1.2 s, and larger meshes use the vectorized fan coder, so no small stream can ask for more.
 MAX_WALKED_VERTICES = 1 << 19
 _STEPS, _LEVELS, _NO_POSITIONS = 0, 1, 2  # position kinds (none: version 8 sequence streams without image layers)
+NO_POSITIONS = struct.pack("<B", _NO_POSITIONS)
 
 
 def max_levels(n):
@@ -201,11 +202,12 @@ def _positions(order, F, q):
     return positions
 
 
-def encode_mesh(F, UV, bits=UV_BITS, with_positions=True):
-    """Payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2)
-    quantized to ``bits`` (1–16) per coordinate: the smallest of the Edgebreaker and fan codings,
-    positions following each one's vertex order. Without positions (a sequence stream none of
-    whose layers has an image part) the same connectivity goes alone."""
+def encode_mesh_parts(F, UV, bits=UV_BITS):
+    """The payload for ``F`` (m, 3) over ``len(UV)`` vertices with square positions ``UV`` (n, 2)
+    quantized to ``bits`` (1–16) per coordinate, as ``(connectivity, positions)``: the smallest
+    of the Edgebreaker and fan codings, positions following each one's vertex order.
+    ``connectivity + positions`` is the chunk; ``connectivity + NO_POSITIONS`` sends the same
+    faces alone (a sequence stream none of whose layers has an image part)."""
     F = np.asarray(F, dtype=np.int64)
     n = len(UV)
     if len(F) > 2 * n:
@@ -223,9 +225,13 @@ def encode_mesh(F, UV, bits=UV_BITS, with_positions=True):
             candidates.append(walked)
     connectivity, positions = min(((connectivity, _positions(order, F, q)) for order, connectivity in candidates),
                                   key=lambda parts: len(parts[0]) + len(parts[1]))
-    if not with_positions:  # the same connectivity either way, so both decode to the same faces
-        positions = struct.pack("<B", _NO_POSITIONS)
-    return struct.pack("<IIB", n, len(F), bits) + connectivity + positions
+    return struct.pack("<IIB", n, len(F), bits) + connectivity, positions
+
+
+def encode_mesh(F, UV, bits=UV_BITS):
+    """The ``MESH`` payload of :func:`encode_mesh_parts`, positions included."""
+    connectivity, positions = encode_mesh_parts(F, UV, bits)
+    return connectivity + positions
 
 
 def _fan_faces(r, n, m):

@@ -455,21 +455,13 @@ class SequenceEncoder:
         check_image_size(size)
         self.B = B.tocsr()
         self.lay = wavelet_codec.layout(size, wavelet, levels)
-        self.mesh_payload = mesh_chunk.encode_mesh(np.asarray(F, dtype=np.int64), uv, mesh_chunk.uv_bits_for(size))
+        connectivity, positions = mesh_chunk.encode_mesh_parts(np.asarray(F, dtype=np.int64), uv,
+                                                               mesh_chunk.uv_bits_for(size))
+        self.mesh_payload = connectivity + positions
+        self.bare_mesh_payload = connectivity + mesh_chunk.NO_POSITIONS  # for streams without image layers
         self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
         self.size = size
-        self._mesh_input = (F, uv)
-        self._bare_mesh_payload = None
-
-    @property
-    def bare_mesh_payload(self):
-        """The ``MESH`` payload without unfolded positions, for streams without image layers."""
-        if self._bare_mesh_payload is None:
-            F, uv = self._mesh_input
-            self._bare_mesh_payload = mesh_chunk.encode_mesh(np.asarray(F, dtype=np.int64), uv,
-                                                             mesh_chunk.uv_bits_for(self.size), with_positions=False)
-        return self._bare_mesh_payload
 
     def encode(self, frames, step, image_ratios=WAVELET_RATIOS, **options):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from addon.core import mesh_chunk
-from addon.core.mesh_chunk import canonical_faces, decode_mesh, encode_mesh
+from addon.core.mesh_chunk import NO_POSITIONS, canonical_faces, decode_mesh, encode_mesh, encode_mesh_parts
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError
 from tests.conftest import data_path
@@ -219,8 +219,9 @@ def test_a_face_continuing_a_fan_it_does_not_share_is_refused(monkeypatch, fans_
 def test_a_chunk_without_positions_decodes_to_the_same_faces_only_where_positions_are_optional():
     V, F = icosphere(2)
     UV = np.random.default_rng(3).uniform(-1, 1, (len(V), 2))
-    full, bare = encode_mesh(F, UV, 9), encode_mesh(F, UV, 9, with_positions=False)
-    assert len(bare) < len(full) and bare[:-1] == full[:len(bare) - 1]  # the same connectivity bytes
+    connectivity, positions = encode_mesh_parts(F, UV, 9)
+    full, bare = encode_mesh(F, UV, 9), connectivity + NO_POSITIONS
+    assert full == connectivity + positions and len(bare) < len(full)
     F_full, _ = decode_mesh(full, len(V))
     F_bare, UV_bare = decode_mesh(bare, len(V), positions_optional=True)
     np.testing.assert_array_equal(F_bare, F_full)
