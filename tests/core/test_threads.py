@@ -9,6 +9,7 @@ from addon.core.distortion_energy import SymmetricDirichlet
 from addon.core.threads import CHUNK, chunks, in_background, thread_count, thread_map
 from addon.core.trust_region import first_flip, tangent_bases
 from tests import shapes
+from tests.conftest import REPO
 
 
 def test_thread_map_keeps_the_order(monkeypatch):
@@ -84,10 +85,9 @@ def test_results_do_not_depend_on_how_many_threads_blas_has(data):
     """OpenBLAS splits long dot products and some long matrix-vector reductions over its threads;
     the parameterization's and the sequence predictor's sums avoid it, so the map and the
     streams are the same bits on a machine with another number of cores (before: the 5k-vertex
-    head took other trust-region steps with one BLAS thread than with two)."""
-    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    head's map differed between one BLAS thread and two)."""
     mesh = data("meshes", "decimated-max.obj")
-    digests = {subprocess.run([sys.executable, "-c", BLAS_SCRIPT, repo, mesh], capture_output=True, text=True, check=True,
+    digests = {subprocess.run([sys.executable, "-c", BLAS_SCRIPT, REPO, mesh], capture_output=True, text=True, check=True,
                               env={**os.environ, "OPENBLAS_NUM_THREADS": threads, "OCTAWAVE_THREADS": threads},
                               timeout=120).stdout
                for threads in ("1", "2")}
