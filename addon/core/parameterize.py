@@ -3,7 +3,8 @@
 ``method="trsp"``: a bijective Tutte/stereographic start with a few area-equalizing re-solves,
 then trust-region minimization of a distortion energy that balances angle and area on the
 product of spheres (first over the neighbourhood of the few triangles that hold most of the
-start's energy, when there are such, then over every vertex). ``method="conformal"``: the
+start's energy, when there are such, then over every vertex, relaxing after each step the
+triangles its flip limit squeezed). ``method="conformal"``: the
 plain Tutte + stereographic map, kept as the baseline the benchmark compares against.
 """
 
@@ -12,7 +13,7 @@ import time
 import numpy as np
 
 from .distortion_energy import SymmetricDirichlet
-from .hot_spots import relax_hot_spots
+from .hot_spots import SqueezeRelief, relax_hot_spots
 from .sphere_quality import map_quality
 from .spherical_init import initial_embedding
 from .trust_region import minimize_on_spheres
@@ -57,7 +58,8 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
     report : dict
         ``method``, ``seconds``, ``init_seconds``, ``hot_spot_seconds`` (with the triangles and
         iterations of that stage), the quality figures of :func:`sphere_quality.map_quality`,
-        and the trust-region convergence history.
+        the trust-region convergence history, and ``relief``: the squeezed-triangle relaxations
+        after cut steps (regions, triangles, iterations and seconds, summed).
     """
     if method not in METHODS:
         raise ValueError(f"unknown parameterization method '{method}' (choose from {', '.join(METHODS)})")
@@ -90,11 +92,12 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
         remaining = None if time_limit is None else max(time_limit - hot.seconds, 0.0)
         S, tr = minimize_on_spheres(
             energy, S, max_iterations=max_iterations, time_limit=remaining, relative_tolerance=RELATIVE_TOLERANCE,
+            after_cut=SqueezeRelief(energy),
             progress=lambda i, e: notify(min(0.05 + 0.95 * (i + 1) / max_iterations, 1.0),
                                          f"trust region {i + 1}: energy {e:.4g}"))
         report.update(iterations=tr.iterations, optimize_seconds=tr.seconds, rejected_steps=tr.rejected_steps,
                       cg_iterations=tr.cg_iterations, energy_start=tr.energy_start, energy=tr.energy,
-                      stop_reason=tr.stop_reason, energy_history=tr.energy_history,
+                      stop_reason=tr.stop_reason, energy_history=tr.energy_history, relief=tr.relief,
                       radius_history=tr.radius_history)
     if inward:
         S = S * np.array([1.0, 1.0, -1.0])

@@ -29,6 +29,7 @@ class TrustRegionReport:
     stop_reason: str = ""
     energy_history: list = field(default_factory=list)
     radius_history: list = field(default_factory=list)
+    relief: dict = field(default_factory=dict)  # what ``after_cut`` reported, summed (see minimize_on_spheres)
 
 
 def tangent_bases(S):
@@ -99,18 +100,20 @@ class _TangentHessianPattern:
 
 
 FLIP_MARGIN = 0.9  # fraction of the way to the first flip that a step may go
+SQUEEZED = 2.0  # a cut step squeezes the triangles whose flip times are within this factor of the first
 CG_TOLERANCE = 0.1  # inexact Newton: relative residual, in the preconditioner norm
 
 
-def first_flip(S, D, F):
-    """Smallest ``t > 0`` at which a triangle of ``S + t·D`` turns over, or ``inf``.
+def flip_times(S, D, F):
+    """Per triangle (m,), the smallest ``t > 0`` at which it turns over on the path ``S + t·D``
+    (rows renormalized), or ``inf``.
 
     Normalizing the rows does not change the sign of ``det(a, b, c)``, so the flip times of
     the retracted path are the roots of a cubic in ``t`` per triangle.
     """
     St, Dt, corners = (np.ascontiguousarray(A.T) for A in (S, D, F))
 
-    def chunk_flip(part):
+    def chunk_times(part):
         a, b, c = corner_columns(St, corners[:, part])
         da, db, dc = corner_columns(Dt, corners[:, part])
         bc, ca, ab = cross_columns(b, c), cross_columns(c, a), cross_columns(a, b)
@@ -119,14 +122,14 @@ def first_flip(S, D, F):
         c1 = dot_columns(da, bc) + dot_columns(db, ca) + dot_columns(dc, ab)
         c2 = dot_columns(a, dbdc) + dot_columns(b, dcda) + dot_columns(c, dadb)
         c3 = dot_columns(da, dbdc)
+        times = np.full(len(c0), np.inf)
         # A triangle with c0 > |c1| + |c2| + |c3| cannot reach zero for t in [0, 1].
         risky = np.flatnonzero(c0 <= np.abs(c1) + np.abs(c2) + np.abs(c3))
-        if len(risky) == 0:
-            return np.inf
-        coefficients = np.stack([c3[risky], c2[risky], c1[risky], c0[risky]], axis=1)
-        return float(np.min(smallest_positive_roots(coefficients), initial=np.inf))
+        if len(risky):
+            times[risky] = smallest_positive_roots(np.stack([c3[risky], c2[risky], c1[risky], c0[risky]], axis=1))
+        return times
 
-    return min(thread_map(chunk_flip, chunks(len(F))), default=np.inf)
+    return np.concatenate(thread_map(chunk_times, chunks(len(F))) or [np.zeros(0)])
 
 
 def smallest_positive_roots(coefficients):
@@ -250,7 +253,7 @@ def _hold(H, held):
 
 
 def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_tolerance=1e-6,
-                        cg_iterations=60, progress=None, movable=None):
+                        cg_iterations=60, progress=None, movable=None, after_cut=None):
     """Minimize ``energy`` over unit positions, starting from a feasible ``S`` (n, 3).
 
     Parameters
@@ -266,6 +269,11 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
     progress : callable(iteration, energy) or None
     movable : (n,) bool or None
         The vertices that may move (all when None); the others keep their positions.
+    after_cut : callable(S, triangles) -> (S, energy gain, figures) or None
+        Called after each accepted step that the flip limit cut short, with the triangles
+        (k,) it squeezed (flip times within ``SQUEEZED`` of the first): it may move them to
+        lower the energy (see :class:`hot_spots.SqueezeRelief`); the ``figures`` dict is summed
+        into the report's ``relief``.
 
     Returns
     -------
@@ -299,7 +307,9 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
             z, cg, on_boundary = steihaug_cg(H, g, radius, M, cg_iterations, CG_TOLERANCE)
             report.cg_iterations += cg
             D = np.einsum("nik,nk->ni", T, z.reshape(-1, 2))
-            limit = min(1.0, FLIP_MARGIN * first_flip(S, D, energy.F))
+            times = flip_times(S, D, energy.F)
+            first = float(np.min(times, initial=np.inf))
+            limit = min(1.0, FLIP_MARGIN * first)
             z = z * limit
             D = np.einsum("nik,nk->ni", T, z.reshape(-1, 2))
             predicted = -(dot(g, z) + 0.5 * dot(z, H @ z))
@@ -321,8 +331,13 @@ def minimize_on_spheres(energy, S, max_iterations=60, time_limit=None, relative_
         if rho <= 0.05:
             report.stop_reason = "trust radius collapsed"
             break
-        decrease = (value - trial_value) / value
         S = trial
+        if after_cut is not None and limit < 1.0:
+            S, gain, figures = after_cut(S, np.flatnonzero(times <= SQUEEZED * first))
+            trial_value -= gain
+            for key, amount in figures.items():
+                report.relief[key] = report.relief.get(key, 0) + amount
+        decrease = (value - trial_value) / value
         T = np.stack(tangent_bases(S), axis=2)
         value, gradient, hessians = energy.derivatives(S, T, hessians)
         report.iterations = iteration + 1

@@ -1,7 +1,8 @@
 import numpy as np
 
 from addon.core.distortion_energy import SymmetricDirichlet
-from addon.core.hot_spots import MAX_REGION, relax_hot_spots
+from addon.core.hot_spots import MAX_REGION, RINGS, SqueezeRelief, relax_hot_spots
+from addon.core.topology import vertex_adjacency
 from addon.core.sphere_quality import map_quality
 from tests import shapes
 
@@ -39,3 +40,21 @@ def test_an_even_map_is_left_alone():
     S, report = relax_hot_spots(energy, V)
     assert report.region_triangles == 0 and report.iterations == 0
     np.testing.assert_array_equal(S, V)
+
+
+def test_squeeze_relief_lowers_the_energy_by_its_gain_and_moves_only_near_the_triangles():
+    V, F = shapes.icosphere(4)
+    energy = SymmetricDirichlet(V, F, area_weight=8.0)
+    S0 = crowded_pole(V, radius=0.15)
+    squeezed = np.argsort(energy.triangle_values(S0))[-5:]  # the most crowded five
+    S, gain, figures = SqueezeRelief(energy)(S0, squeezed)
+    assert gain > 0 and np.isclose(energy.value(S0) - energy.value(S), gain, rtol=1e-9)
+    near = np.zeros(len(V), dtype=bool)
+    near[F[squeezed].ravel()] = True
+    adjacency = vertex_adjacency(len(V), F)
+    for _ in range(RINGS):
+        near |= adjacency @ near.astype(np.float64) > 0
+    moved = np.any(S != S0, axis=1)
+    assert moved.any() and not moved[~near].any()
+    assert map_quality(V, F, S)["flips"] == 0
+    assert figures["regions"] == 1 and figures["triangles"] == int(near[F].any(axis=1).sum()) and figures["iterations"] > 0

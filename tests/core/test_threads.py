@@ -7,7 +7,7 @@ import pytest
 
 from addon.core.distortion_energy import SymmetricDirichlet
 from addon.core.threads import CHUNK, chunks, in_background, thread_count, thread_map
-from addon.core.trust_region import first_flip, tangent_bases
+from addon.core.trust_region import flip_times, tangent_bases
 from tests import shapes
 from tests.conftest import REPO
 
@@ -38,11 +38,11 @@ def test_threads_give_bit_identical_energy_derivatives_and_flip_times(monkeypatc
     for threads in ("1", "2", "3"):
         monkeypatch.setenv("OCTAWAVE_THREADS", threads)
         value, gradient, hessians = energy.derivatives(S, T)
-        results.append((value, gradient.copy(), hessians.copy(), energy.value(S), first_flip(S, D, F)))
-    assert np.isfinite(results[0][4])  # the random step flips something: the roots are compared too
+        results.append((value, gradient.copy(), hessians.copy(), energy.value(S), flip_times(S, D, F)))
+    assert np.isfinite(results[0][4]).any()  # the random step flips something: the roots are compared too
     for other in results[1:]:
-        assert other[0] == results[0][0] and other[3] == results[0][3] and other[4] == results[0][4]
-        assert np.array_equal(other[1], results[0][1]) and np.array_equal(other[2], results[0][2])
+        assert other[0] == results[0][0] and other[3] == results[0][3]
+        assert all(np.array_equal(other[k], results[0][k]) for k in (1, 2, 4))
 
 
 def test_in_background_runs_on_a_worker_and_hands_back_the_value_or_the_error(monkeypatch):

@@ -4,8 +4,8 @@ from addon.core.distortion_energy import SymmetricDirichlet
 from addon.core.sphere_quality import map_quality
 import scipy.sparse as sp
 
-from addon.core.trust_region import (VertexBlockPreconditioner, _TangentHessianPattern, first_flip, minimize_on_spheres,
-                                     smallest_positive_roots, steihaug_cg, tangent_bases)
+from addon.core.trust_region import (SQUEEZED, VertexBlockPreconditioner, _TangentHessianPattern, flip_times,
+                                     minimize_on_spheres, smallest_positive_roots, steihaug_cg, tangent_bases)
 from tests import shapes
 
 
@@ -78,12 +78,48 @@ def test_smallest_positive_roots_hand_checked():
     assert np.allclose(smallest_positive_roots(k), [2.0, 1.0, 0.5, np.inf])
 
 
-def test_first_flip_of_a_vertex_pushed_through_its_fan():
+def test_the_first_flip_of_a_vertex_pushed_through_its_fan():
     V, F = shapes.octahedron()
     D = np.zeros_like(V)
     D[4] = [0, 0, -2.0]  # the north pole travels straight through the centre
-    t = first_flip(V, D, F)
+    t = flip_times(V, D, F).min()
     assert 0 < t <= 0.5 + 1e-12
+
+
+def test_flip_times_are_where_each_triangle_turns_over_on_the_path():
+    V, F = shapes.icosphere(2)
+    D = np.random.default_rng(3).normal(size=V.shape)
+    times = flip_times(V, D, F)
+    assert times.shape == (len(F),) and np.isfinite(times).any() and times.min() < np.inf
+
+    def det_at(t, triangles):
+        """det(a, b, c) of each of ``triangles`` at its own path parameter ``t``."""
+        a, b, c = (V[F[triangles, k]] + t[:, None] * D[F[triangles, k]] for k in range(3))
+        return np.einsum("ij,ij->i", a, np.cross(b, c))
+
+    finite = np.flatnonzero(np.isfinite(times))
+    assert np.all(det_at(0.999 * times[finite], finite) > 0)  # each triangle still positive just before its time
+    assert np.all(det_at(1.001 * times[finite], finite) < 0)  # and turned over just after
+    everyone = np.arange(len(F))
+    assert np.all(det_at(np.full(len(F), 0.99 * times.min()), everyone) > 0)
+
+
+def test_after_cut_gets_the_squeezed_triangles_of_each_cut_step_and_its_gain_counts():
+    V, F = shapes.icosphere(2)
+    energy = SymmetricDirichlet(V * np.array([4.0, 1.0, 0.25]), F, area_weight=8.0)  # a step of it is cut
+    calls = []
+
+    def after_cut(S, triangles):
+        calls.append(triangles)
+        return S, 0.0, {"calls": 1, "triangles": len(triangles)}
+
+    S, report = minimize_on_spheres(energy, V, max_iterations=20, after_cut=after_cut)
+    assert calls and all(len(t) > 0 and t.max() < len(F) for t in calls)
+    assert report.relief == {"calls": len(calls), "triangles": sum(len(t) for t in calls)}
+    # The same run without the hook: the hook changed nothing, so neither did the map.
+    plain, plain_report = minimize_on_spheres(energy, V, max_iterations=20)
+    np.testing.assert_array_equal(S, plain)
+    assert plain_report.relief == {} and 1.0 < SQUEEZED
 
 
 def test_minimize_reduces_energy_and_keeps_every_triangle_positive():
