@@ -94,7 +94,8 @@ def relax_hot_spots(energy, S, max_iterations=100, time_limit=None, progress=Non
 class SqueezeRelief:
     """The ``after_cut`` of :func:`trust_region.minimize_on_spheres` for the global solve: the
     triangles a cut step squeezed and two edge rings around them get :data:`RELIEF_ITERATIONS`
-    trust-region steps with every other vertex held still.
+    trust-region steps with every other vertex held still (none when that region would be over
+    :data:`MAX_REGION` of the mesh: a step squeezed that widely is the global solve's to fix).
 
     Measured on the horse: 47 → 39 global iterations, the global stage 10.5–10.8 s → 9.4–9.7 s
     (34 reliefs of about 600 triangles, 0.73 s of it), the final energy 171 against 168 and
@@ -111,6 +112,8 @@ class SqueezeRelief:
         started = time.perf_counter()
         movable = _with_rings(self.adjacency, self.energy.F, triangles, RINGS)
         faces = np.flatnonzero(movable[self.energy.F].any(axis=1))
+        if len(faces) > MAX_REGION * len(self.energy.F):
+            return S, 0.0, {"skipped": 1}
         S, report = _relax_region(self.energy, S, movable, faces, max_iterations=RELIEF_ITERATIONS,
                                   relative_tolerance=RELIEF_TOLERANCE)
         figures = {"regions": 1, "triangles": len(faces), "iterations": report.iterations,

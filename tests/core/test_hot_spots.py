@@ -58,3 +58,11 @@ def test_squeeze_relief_lowers_the_energy_by_its_gain_and_moves_only_near_the_tr
     assert moved.any() and not moved[~near].any()
     assert map_quality(V, F, S)["flips"] == 0
     assert figures["regions"] == 1 and figures["triangles"] == int(near[F].any(axis=1).sum()) and figures["iterations"] > 0
+
+
+def test_squeeze_relief_leaves_a_region_over_a_quarter_of_the_mesh_to_the_global_solve():
+    V, F = shapes.icosphere(2)
+    energy = SymmetricDirichlet(V, F, area_weight=8.0)
+    S0 = crowded_pole(V)
+    S, gain, figures = SqueezeRelief(energy)(S0, np.arange(0, len(F), 8))  # every 8th triangle: rings cover most
+    assert S is S0 and gain == 0.0 and figures == {"skipped": 1}
