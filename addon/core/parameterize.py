@@ -59,7 +59,8 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
         ``method``, ``seconds``, ``init_seconds``, ``hot_spot_seconds`` (with the triangles and
         iterations of that stage), the quality figures of :func:`sphere_quality.map_quality`,
         the trust-region convergence history, and ``relief``: the squeezed-triangle relaxations
-        after cut steps (regions, triangles, iterations and seconds, summed).
+        after cut steps (regions, triangles, iterations and seconds, summed, and ``skipped``:
+        regions too large to relax locally).
     """
     if method not in METHODS:
         raise ValueError(f"unknown parameterization method '{method}' (choose from {', '.join(METHODS)})")

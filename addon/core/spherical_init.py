@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from scipy.optimize import minimize_scalar
 from scipy.sparse.csgraph import dijkstra
 
-from .sparse_spd import spd_solver
+from .multigrid import one_solve
 from .sphere_quality import spherical_triangle_areas
 from .topology import boundary_loops, edge_table
 from .vector import cross
@@ -47,7 +47,8 @@ class _TutteSolver:
     ``pinned`` vertices sit at ``pinned_xy`` (on the unit circle); every other vertex is the
     weighted average of its neighbours: a symmetric positive definite system on the free
     vertices, factorized in SuperLU's symmetric mode (2–3× faster than its default column
-    ordering: 5k / 50k free vertices 0.08 / 1.7 s → 0.04 / 0.7 s). ``cap`` lists the vertices of the second disk, lifted
+    ordering: 5k / 50k free vertices 0.08 / 1.7 s → 0.04 / 0.7 s) or, above 60k, solved by
+    multigrid-preconditioned CG (250k: 2.5 → 1.7 s). ``cap`` lists the vertices of the second disk, lifted
     by :func:`lift_to_sphere` into the cap the pinned loop bounds.
     """
 
@@ -63,11 +64,11 @@ class _TutteSolver:
         e0, e1 = self.table.edges[:, 0], self.table.edges[:, 1]
         W = sp.csr_matrix((np.r_[weights, weights], (np.r_[e0, e1], np.r_[e1, e0])), shape=(self.n, self.n))
         L = (sp.diags(np.asarray(W.sum(axis=1)).ravel()) - W).tocsr()
-        L_free = L[self.free][:, self.free].tocsc()
+        L_free = L[self.free][:, self.free]
         rhs = -(L[self.free][:, self.pinned] @ self.pinned_xy)
         X = np.empty((self.n, 2))
         X[self.pinned] = self.pinned_xy
-        X[self.free] = spd_solver(L_free)(rhs)
+        X[self.free] = one_solve(L_free, rhs)
         return X
 
 
