@@ -11,6 +11,7 @@ NAME = "scale"
 DESCRIPTION = "time and peak memory of parameterize, bake and compress on generated 10k/100k/500k-face meshes"
 FACES = (10_000, 100_000, 500_000)
 ITERATIONS = 30  # trust-region cap, so the largest case finishes in minutes
+REPEATS = 3  # runs per size (this machine's speed drifts by 20–60 % between minutes)
 
 CHILD = r"""
 import json, resource, sys, time
@@ -77,22 +78,27 @@ def run(args):
     touch = float(subprocess.run([sys.executable, "-c", FIRST_TOUCH], capture_output=True, text=True,
                                  check=True).stdout.strip())
     print(f"  this machine maps fresh memory at {256 / touch:.0f} MiB/s", flush=True)
+    runs = {faces: [] for faces in (FACES[:2] if args.quick else FACES)}
+    for _ in range(REPEATS):  # round robin, so a slow spell of the machine falls on every size
+        for faces, done in runs.items():
+            result = subprocess.run([sys.executable, "-c", CHILD, repo, str(faces), str(ITERATIONS)],
+                                    capture_output=True, text=True, check=True)
+            done.append(json.loads(result.stdout.strip().splitlines()[-1]))
     rows, sizes = [], []
-    for faces in (FACES[:2] if args.quick else FACES):
-        result = subprocess.run([sys.executable, "-c", CHILD, repo, str(faces), str(ITERATIONS)],
-                                capture_output=True, text=True, check=True)
-        r = json.loads(result.stdout.strip().splitlines()[-1])
+    for done in runs.values():
+        r = min(done, key=lambda run: run["parameterize_s"] + run["bake_compress_s"])
         r["per_iteration_s"] = r["optimize_s"] / max(r["iterations"], 1)
         sizes.append(r)
         rest = r["parameterize_s"] - r["init_s"] - r["optimize_s"]
-        rows.append([r["faces"], r["vertices"], r["parameterize_s"], r["init_s"], r["optimize_s"],
+        slowest = max(run["parameterize_s"] for run in done)
+        rows.append([r["faces"], r["vertices"], r["parameterize_s"], slowest, r["init_s"], r["optimize_s"],
                      r["iterations"], rest, r["bake_compress_s"], r["peak_mib"], r["flips"], r["within_4x"],
                      r["psnr_20"], r["bytes"]])
-        print(f"  {r['faces']} faces: {r['parameterize_s']:.1f} s + {r['bake_compress_s']:.1f} s, {r['peak_mib']:.0f} MiB",
-              flush=True)
-    return [{"title": f"Scale (each size in its own process; trust region capped at {ITERATIONS} iterations; this "
+        print(f"  {r['faces']} faces: {r['parameterize_s']:.1f} s (slowest {slowest:.1f}) + {r['bake_compress_s']:.1f} s, "
+              f"{r['peak_mib']:.0f} MiB", flush=True)
+    return [{"title": f"Scale (each size in its own process, best of {REPEATS} by parameterize + bake + compress; trust region capped at {ITERATIONS} iterations; this "
                       f"machine maps fresh memory at {256 / touch:.0f} MiB/s; goal: 500k faces in 8 GiB)",
-             "columns": ["faces", "vertices", "parameterize s", "start s", "trust region s",
+             "columns": ["faces", "vertices", "parameterize s", "slowest s", "start s", "trust region s",
                          "iterations", "energy set-up, crowded spots and quality s", "bake + compress s", "peak RSS MiB", "flips",
                          "within 4×", "psnr at 20 %", "stream bytes"],
              "rows": rows},
