@@ -22,7 +22,7 @@ WORTH_IT_ABOVE = 60_000  # unknowns above which one solve beats a factorization 
 # 50k unknowns 0.32 vs 0.28 s, 75k 0.49 vs 0.54 s, 250k 1.7 vs 2.5 s)
 COARSEST = 1500  # unknowns at or below which a level is solved directly
 STRENGTH = 0.08  # θ of the strong-connection test
-SWEEPS = 3  # damped Jacobi sweeps before and after each coarse correction
+SWEEPS = 2  # damped Jacobi sweeps before and after each coarse correction
 
 
 def _neighbour_max(G, values):
@@ -86,7 +86,7 @@ def _jacobi_radius(A, dinv, steps=15, seed=0):
     radius = 1.0
     for _ in range(steps):
         y = dinv * (A @ x)
-        radius = float(np.linalg.norm(y) / np.linalg.norm(x))
+        radius = float(np.sqrt(np.einsum("i,i", y, y) / np.einsum("i,i", x, x)))
         x = y
     return 1.05 * radius
 
@@ -159,7 +159,9 @@ class MultigridSolver:
         B = b[:, None] if column else b
         X = np.zeros_like(B)
         r = B.copy()
-        limit = self.tolerance * np.linalg.norm(B, axis=0)
+        # Dot products by einsum, not BLAS, whose sums depend on its thread count: the same
+        # map whatever OPENBLAS_NUM_THREADS says.
+        limit = self.tolerance ** 2 * np.einsum("ij,ij->j", B, B)
         z = self.precondition(r)
         p = z.copy()
         rz = np.einsum("ij,ij->j", r, z)
@@ -169,7 +171,7 @@ class MultigridSolver:
             alpha = np.divide(rz, pAp, out=np.zeros_like(rz), where=pAp > 0)
             X += alpha * p
             r -= alpha * Ap
-            if np.all(np.linalg.norm(r, axis=0) <= limit):
+            if np.all(np.einsum("ij,ij->j", r, r) <= limit):
                 break
             z = self.precondition(r)
             rz_next = np.einsum("ij,ij->j", r, z)
