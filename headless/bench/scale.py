@@ -7,6 +7,8 @@ import sys
 
 import numpy as np
 
+from addon.core import multigrid
+
 NAME = "scale"
 DESCRIPTION = "time and peak memory of parameterize, bake and compress on generated 10k/100k/500k-face meshes"
 FACES = (10_000, 100_000, 500_000)
@@ -44,10 +46,31 @@ S, report = parameterize(V, F, max_iterations=iterations)
 parameterized = time.perf_counter()
 encoded, layers, _ = compress_surface(V, F, S, 257, samples=0)
 done = time.perf_counter()
+peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+# The start's solver choice: one Tutte system (uniform weights, one face pinned) both ways.
+import scipy.sparse as sp
+from addon.core.multigrid import MultigridSolver
+from addon.core.sparse_spd import spd_solver
+from addon.core.topology import edge_table
+n, edges = len(V), edge_table(F).edges
+W = sp.csr_matrix((np.ones(2 * len(edges)), (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])), shape=(n, n))
+L = (sp.diags(np.asarray(W.sum(axis=1)).ravel()) - W).tocsr()
+free = np.setdiff1d(np.arange(n), F[0])
+L_free, rhs = L[free][:, free], -(L[free][:, F[0]] @ np.array([[1.0, 0.0], [-0.5, 0.75 ** 0.5], [-0.5, -0.75 ** 0.5]]))
+tutte = [time.perf_counter()]
+X_direct = spd_solver(L_free)(rhs)
+tutte.append(time.perf_counter())
+multigrid = MultigridSolver(L_free)
+tutte.append(time.perf_counter())
+X = multigrid.solve(rhs)
+tutte.append(time.perf_counter())
 print(json.dumps({"faces": len(F), "vertices": len(V), "parameterize_s": parameterized - started,
                   "bake_compress_s": done - parameterized, "init_s": report["init_seconds"],
                   "optimize_s": report.get("optimize_seconds", 0.0), "iterations": report.get("iterations", 0),
-                  "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "peak_mib": peak_mib, "tutte_unknowns": len(free), "tutte_factorization_s": tutte[1] - tutte[0],
+                  "tutte_setup_s": tutte[2] - tutte[1], "tutte_cg_s": tutte[3] - tutte[2],
+                  "tutte_iterations": multigrid.iterations, "tutte_difference": float(np.abs(X - X_direct).max()),
                   "flips": report["flips"], "within_4x": report["within_4x"], "psnr_20": layers[-1]["psnr"],
                   "bytes": len(encoded.data)}))
 """
@@ -104,4 +127,19 @@ def run(args):
              "rows": rows},
             {"title": "Growth between sizes (goal: no step worse than O(n log n) in practice)",
              "columns": ["faces", "step", "time ratio", "n log n ratio", "within"],
-             "rows": growth_rows(sizes)}]
+             "rows": growth_rows(sizes)},
+            {"title": f"The start's Tutte solve (uniform weights, one face pinned), best of {REPEATS}: SuperLU "
+                      f"against multigrid-preconditioned CG (the start takes multigrid above "
+                      f"{multigrid.WORTH_IT_ABOVE:,} unknowns)",
+             "columns": ["faces", "unknowns", "factorization s", "multigrid set-up s", "CG s", "CG iterations",
+                         "multigrid ÷ factorization", "largest difference"],
+             "rows": [tutte_row(done) for done in runs.values()]}]
+
+
+def tutte_row(done):
+    """One size's Tutte comparison, each time the best of the runs."""
+    best = {key: min(run[key] for run in done) for key in ("tutte_factorization_s", "tutte_setup_s", "tutte_cg_s")}
+    return [done[0]["faces"], done[0]["tutte_unknowns"], best["tutte_factorization_s"], best["tutte_setup_s"],
+            best["tutte_cg_s"], max(run["tutte_iterations"] for run in done),
+            (best["tutte_setup_s"] + best["tutte_cg_s"]) / best["tutte_factorization_s"],
+            max(run["tutte_difference"] for run in done)]
