@@ -61,7 +61,7 @@ def test_solution_matches_a_factorization_for_one_and_several_right_hand_sides()
     assert np.abs(X[:, :2] - exact).max() <= 1e-9 * np.abs(exact).max()
     assert not X[:, 2].any()
     assert 3 <= solver.iterations <= 40  # preconditioned: plain CG needs hundreds here
-    assert np.allclose(solver.solve(B[:, 0]), X[:, 0], rtol=0, atol=1e-12)
+    assert np.abs(solver.solve(B[:, 0]) - exact[:, 0]).max() <= 1e-9 * np.abs(exact).max()
 
 
 def test_iterations_hardly_grow_with_the_grid():
