@@ -18,8 +18,8 @@ import scipy.sparse as sp
 
 from .sparse_spd import spd_solver
 
-WORTH_IT_ABOVE = 60_000  # unknowns above which one solve beats a factorization (Tutte systems:
-# 50k unknowns 0.32 vs 0.28 s, 75k 0.49 vs 0.54 s, 250k 1.7 vs 2.5 s)
+WORTH_IT_ABOVE = 60_000  # unknowns above which one solve beats a factorization (the scale
+# bench's Tutte systems: 0.9–1.05 of its time at 50k unknowns, 0.62 at 250k)
 COARSEST = 1500  # unknowns at or below which a level is solved directly
 STRENGTH = 0.08  # θ of the strong-connection test
 SWEEPS = 2  # damped Jacobi sweeps before and after each coarse correction
@@ -92,6 +92,9 @@ def _jacobi_radius(A, dinv, steps=15, seed=0):
 
 
 class _Level:
+    """One level of the hierarchy: ``A`` (k, k), its Jacobi smoother and the smoothed
+    prolongator ``P`` (k, aggregates) with ``R = Pᵀ``."""
+
     def __init__(self, A):
         self.A = A
         self.dinv = 1.0 / A.diagonal()
@@ -146,6 +149,7 @@ class MultigridSolver:
         self.iterations = 0
 
     def precondition(self, b, depth=0):
+        """One V-cycle from level ``depth`` on ``b`` (k,) or (k, r): an approximation of ``A⁻¹ b``."""
         if depth == len(self.levels):
             return self.coarse_solve(b)
         level = self.levels[depth]

@@ -48,7 +48,7 @@ class _TutteSolver:
     weighted average of its neighbours: a symmetric positive definite system on the free
     vertices, factorized in SuperLU's symmetric mode (2–3× faster than its default column
     ordering: 5k / 50k free vertices 0.08 / 1.7 s → 0.04 / 0.7 s) or, above 60k, solved by
-    multigrid-preconditioned CG (250k: 2.5 → 1.7 s). ``cap`` lists the vertices of the second disk, lifted
+    multigrid-preconditioned CG (250k: 3.0 → 1.8 s). ``cap`` lists the vertices of the second disk, lifted
     by :func:`lift_to_sphere` into the cap the pinned loop bounds.
     """
 
