@@ -3,7 +3,7 @@
 # numpy 2.2), with OctaWave installed from the built cp313 zip by Blender's extension tool, then
 # the checks that need a real window (modal operators, Esc, undo, the drawn panel) in the same
 # Blender under Xvfb with software OpenGL. The Debian root is made with debootstrap when missing
-# (about 2 GB, a minute or two).
+# (about 2 GB, a minute or two; the downloaded packages are deleted once installed).
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 root="${OCTAWAVE_DEBIAN_ROOT:-/var/cache/octawave/debian13}"
@@ -17,12 +17,12 @@ if [ ! -x "$root/usr/bin/blender" ]; then
   mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
   chroot "$root" /bin/bash -c "export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && \
     apt-get install -y -qq --no-install-recommends blender python3-numpy python3-pytest \
-      xvfb xauth libgl1-mesa-dri >/dev/null"
+      xvfb xauth libgl1-mesa-dri >/dev/null && apt-get clean"
 fi
 if [ ! -x "$root/usr/bin/xvfb-run" ]; then  # roots made before the window checks existed
   mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
   chroot "$root" /bin/bash -c "export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && \
-    apt-get install -y -qq --no-install-recommends xvfb xauth libgl1-mesa-dri >/dev/null"
+    apt-get install -y -qq --no-install-recommends xvfb xauth libgl1-mesa-dri >/dev/null && apt-get clean"
 fi
 mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
 ln -sf /proc/self/mounts "$root/etc/mtab"  # Blender lists mounted file systems at start-up
