@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .topology import vertex_adjacency
 from .trust_region import minimize_on_spheres
 
 SHARE = 0.99  # the hot triangles: the fewest that hold this share of the energy
@@ -36,11 +35,12 @@ class HotSpotReport:
     seconds: float = 0.0
 
 
-def hot_region(energy, S, rings=RINGS, share=SHARE, max_region=MAX_REGION):
+def hot_region(energy, S, adjacency, rings=RINGS, share=SHARE, max_region=MAX_REGION):
     """Movable vertices (n,) bool and the triangles touching them (k,), around the fewest
-    triangles that hold ``share`` of the energy at ``S`` (n, 3); None when even those
-    triangles are more than ``max_region`` of the mesh (the energy is spread out)."""
-    F, n = energy.F, energy.n
+    triangles that hold ``share`` of the energy at ``S`` (n, 3), and their count; None when even
+    those triangles are more than ``max_region`` of the mesh (the energy is spread out).
+    ``adjacency``: the mesh's (n, n) vertex adjacency (:func:`topology.vertex_adjacency`)."""
+    F = energy.F
     values = energy.triangle_values(S)
     most = max(int(max_region * len(F)), 1)
     top = np.argpartition(values, len(F) - most)[len(F) - most:]  # O(m), unlike a full sort
@@ -48,17 +48,17 @@ def hot_region(energy, S, rings=RINGS, share=SHARE, max_region=MAX_REGION):
         return None
     order = top[np.argsort(values[top])[::-1]]
     hot_count = int(np.searchsorted(np.cumsum(values[order]), share * values.sum())) + 1
-    movable = _with_rings(vertex_adjacency(n, F), F, order[:hot_count], rings)
-    return movable, np.flatnonzero(movable[F].any(axis=1)), hot_count
+    return (*_with_rings(adjacency, F, order[:hot_count], rings), hot_count)
 
 
 def _with_rings(adjacency, F, triangles, rings):
-    """The corners of ``triangles`` (k,) and ``rings`` edge rings around them, as (n,) bool."""
+    """The corners of ``triangles`` (k,) and ``rings`` edge rings around them, as (n,) bool, and
+    the triangles touching those vertices (j,)."""
     movable = np.zeros(adjacency.shape[0], dtype=bool)
     movable[F[triangles].ravel()] = True
     for _ in range(rings):
         movable |= adjacency @ movable.astype(np.float64) > 0
-    return movable
+    return movable, np.flatnonzero(movable[F].any(axis=1))
 
 
 def _relax_region(energy, S, movable, faces, **options):
@@ -72,14 +72,15 @@ def _relax_region(energy, S, movable, faces, **options):
     return S, report
 
 
-def relax_hot_spots(energy, S, max_iterations=100, time_limit=None, progress=None):
+def relax_hot_spots(energy, S, adjacency, max_iterations=100, time_limit=None, progress=None):
     """``S`` (n, 3) with its hot region relaxed (other vertices unchanged), and a HotSpotReport.
+    ``adjacency``: the mesh's (n, n) vertex adjacency.
 
     ``progress(iteration, region energy)`` is called after each accepted step, as by
     :func:`trust_region.minimize_on_spheres`.
     """
     started = time.perf_counter()
-    region = hot_region(energy, S)
+    region = hot_region(energy, S, adjacency)
     report = HotSpotReport()
     if region is not None and len(region[1]) <= MAX_REGION * len(energy.F):
         movable, faces, report.hot_triangles = region
@@ -103,15 +104,14 @@ class SqueezeRelief:
     three (35 iterations, but a stop at energy 189) and ten (no fewer iterations).
     """
 
-    def __init__(self, energy):
+    def __init__(self, energy, adjacency):
         self.energy = energy
-        self.adjacency = vertex_adjacency(energy.n, energy.F)
+        self.adjacency = adjacency  # (n, n), :func:`topology.vertex_adjacency` of energy.F
 
     def __call__(self, S, triangles):
         """``(S relaxed (n, 3), energy gain, figures)`` for the squeezed ``triangles`` (k,)."""
         started = time.perf_counter()
-        movable = _with_rings(self.adjacency, self.energy.F, triangles, RINGS)
-        faces = np.flatnonzero(movable[self.energy.F].any(axis=1))
+        movable, faces = _with_rings(self.adjacency, self.energy.F, triangles, RINGS)
         if len(faces) > MAX_REGION * len(self.energy.F):
             return S, 0.0, {"skipped": 1}
         S, report = _relax_region(self.energy, S, movable, faces, max_iterations=RELIEF_ITERATIONS,

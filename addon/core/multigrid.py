@@ -92,14 +92,13 @@ def _jacobi_radius(A, dinv, steps=15, seed=0):
 
 
 class _Level:
-    """One level of the hierarchy: ``A`` (k, k), its Jacobi smoother and the smoothed
-    prolongator ``P`` (k, aggregates) with ``R = Pᵀ``."""
+    """One level of the hierarchy: ``A`` (k, k), its Jacobi smoother and the prolongator ``P``
+    (k, count) smoothed from the aggregates ``label`` (k,) in ``0 … count-1``, with ``R = Pᵀ``."""
 
-    def __init__(self, A):
+    def __init__(self, A, label, count):
         self.A = A
         self.dinv = 1.0 / A.diagonal()
         self.omega = 4.0 / (3.0 * _jacobi_radius(A, self.dinv))
-        label, count = aggregate(_strong_graph(A))
         n = A.shape[0]
         tentative = sp.csr_matrix((np.ones(n), (np.arange(n), label)), shape=(n, count))
         self.P = (tentative - sp.diags(self.omega * self.dinv) @ (A @ tentative)).tocsr()
@@ -140,9 +139,10 @@ class MultigridSolver:
         self.levels = []
         coarse = self.A
         while coarse.shape[0] > COARSEST:
-            level = _Level(coarse)
-            if level.P.shape[1] > 0.7 * coarse.shape[0]:  # barely coarsens: solve it directly
+            label, count = aggregate(_strong_graph(coarse))
+            if count > 0.7 * coarse.shape[0]:  # barely coarsens: solve it directly
                 break
+            level = _Level(coarse, label, count)
             self.levels.append(level)
             coarse = (level.R @ coarse @ level.P).tocsr()
         self.coarse_solve = spd_solver(coarse)

@@ -16,6 +16,7 @@ from .distortion_energy import SymmetricDirichlet
 from .hot_spots import SqueezeRelief, relax_hot_spots
 from .sphere_quality import map_quality
 from .spherical_init import initial_embedding
+from .topology import vertex_adjacency
 from .trust_region import minimize_on_spheres
 from .validate import MeshRefused, validate_mesh
 
@@ -85,15 +86,16 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
             "a very elongated shape); no bijective start for the optimizer")
     if method == "trsp":
         energy = SymmetricDirichlet(V, work_F, area_weight=AREA_WEIGHT)
+        adjacency = vertex_adjacency(len(V), work_F)
         notify(0.03, "relaxing crowded spots")
-        S, hot = relax_hot_spots(energy, S, time_limit=time_limit, progress=lambda i, e: notify(
+        S, hot = relax_hot_spots(energy, S, adjacency, time_limit=time_limit, progress=lambda i, e: notify(
             0.04, f"relaxing crowded spots {i + 1}: energy of the region {e:.4g}"))
         report.update(hot_spot_triangles=hot.region_triangles, hot_spot_iterations=hot.iterations,
                       hot_spot_seconds=hot.seconds)
         remaining = None if time_limit is None else max(time_limit - hot.seconds, 0.0)
         S, tr = minimize_on_spheres(
             energy, S, max_iterations=max_iterations, time_limit=remaining, relative_tolerance=RELATIVE_TOLERANCE,
-            after_cut=SqueezeRelief(energy),
+            after_cut=SqueezeRelief(energy, adjacency),
             progress=lambda i, e: notify(min(0.05 + 0.95 * (i + 1) / max_iterations, 1.0),
                                          f"trust region {i + 1}: energy {e:.4g}"))
         report.update(iterations=tr.iterations, optimize_seconds=tr.seconds, rejected_steps=tr.rejected_steps,

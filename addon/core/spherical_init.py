@@ -41,7 +41,7 @@ def _log_area_spread(S, F, share):
     return float(np.sum(share * log_ratio * log_ratio)), log_ratio
 
 
-class _TutteSolver:
+class TutteSolver:
     """Tutte embedding with pinned vertices, for any positive edge weights.
 
     ``pinned`` vertices sit at ``pinned_xy`` (on the unit circle); every other vertex is the
@@ -60,15 +60,19 @@ class _TutteSolver:
         self.cap = np.asarray(cap, dtype=np.int64)
         self.table = edge_table(F)
 
-    def solve(self, weights):
+    def system(self, weights):
+        """The free vertices' SPD Laplacian (k, k) csr and right-hand side (k, 2) for the edge
+        ``weights`` (e,), in the order of ``self.table.edges``."""
         e0, e1 = self.table.edges[:, 0], self.table.edges[:, 1]
         W = sp.csr_matrix((np.r_[weights, weights], (np.r_[e0, e1], np.r_[e1, e0])), shape=(self.n, self.n))
         L = (sp.diags(np.asarray(W.sum(axis=1)).ravel()) - W).tocsr()
-        L_free = L[self.free][:, self.free]
-        rhs = -(L[self.free][:, self.pinned] @ self.pinned_xy)
+        return L[self.free][:, self.free], -(L[self.free][:, self.pinned] @ self.pinned_xy)
+
+    def solve(self, weights):
+        """Planar positions (n, 2) for the edge ``weights`` (e,)."""
         X = np.empty((self.n, 2))
         X[self.pinned] = self.pinned_xy
-        X[self.free] = one_solve(L_free, rhs)
+        X[self.free] = one_solve(*self.system(weights))
         return X
 
 
@@ -263,13 +267,13 @@ def initial_embedding(V, F, reweightings=0, gamma=0.25):
     area = 0.5 * np.linalg.norm(cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
     share = area / area.sum()
     removed = int(np.argmax(area))
-    solver = _TutteSolver(F, n, *_face_pin(F, removed))
+    solver = TutteSolver(F, n, *_face_pin(F, removed))
     S, spread, done = _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=True)
     pin = "face"
     if _flips(S, F):
         split = _split_pin(V, F)
         if split is not None:
-            solver = _TutteSolver(F, n, *split)
+            solver = TutteSolver(F, n, *split)
             S, spread, done = _reweighted(F, share, solver, reweightings, gamma)
             pin = "extremity loop"
     return S, InitReport(pin=pin, reweightings=done, log_area_spread=spread, flips=_flips(S, F))

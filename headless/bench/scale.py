@@ -49,15 +49,12 @@ done = time.perf_counter()
 peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 # The start's solver choice: one Tutte system (uniform weights, one face pinned) both ways.
-import scipy.sparse as sp
 from addon.core.multigrid import MultigridSolver
 from addon.core.sparse_spd import spd_solver
-from addon.core.topology import edge_table
-n, edges = len(V), edge_table(F).edges
-W = sp.csr_matrix((np.ones(2 * len(edges)), (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])), shape=(n, n))
-L = (sp.diags(np.asarray(W.sum(axis=1)).ravel()) - W).tocsr()
-free = np.setdiff1d(np.arange(n), F[0])
-L_free, rhs = L[free][:, free], -(L[free][:, F[0]] @ np.array([[1.0, 0.0], [-0.5, 0.75 ** 0.5], [-0.5, -0.75 ** 0.5]]))
+from addon.core.spherical_init import TutteSolver
+corners = np.array([[1.0, 0.0], [-0.5, 0.75 ** 0.5], [-0.5, -0.75 ** 0.5]])
+tutte_system = TutteSolver(F, len(V), F[0], corners)
+L_free, rhs = tutte_system.system(np.ones(len(tutte_system.table.edges)))
 tutte = [time.perf_counter()]
 X_direct = spd_solver(L_free)(rhs)
 tutte.append(time.perf_counter())
@@ -68,7 +65,7 @@ tutte.append(time.perf_counter())
 print(json.dumps({"faces": len(F), "vertices": len(V), "parameterize_s": parameterized - started,
                   "bake_compress_s": done - parameterized, "init_s": report["init_seconds"],
                   "optimize_s": report.get("optimize_seconds", 0.0), "iterations": report.get("iterations", 0),
-                  "peak_mib": peak_mib, "tutte_unknowns": len(free), "tutte_factorization_s": tutte[1] - tutte[0],
+                  "peak_mib": peak_mib, "tutte_unknowns": len(tutte_system.free), "tutte_factorization_s": tutte[1] - tutte[0],
                   "tutte_setup_s": tutte[2] - tutte[1], "tutte_cg_s": tutte[3] - tutte[2],
                   "tutte_iterations": multigrid.iterations, "tutte_difference": float(np.abs(X - X_direct).max()),
                   "flips": report["flips"], "within_4x": report["within_4x"], "psnr_20": layers[-1]["psnr"],

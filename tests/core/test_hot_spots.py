@@ -24,7 +24,7 @@ def test_a_crowded_spot_is_relaxed_and_nothing_outside_its_region_moves():
     energy = SymmetricDirichlet(V, F, area_weight=8.0)
     S0 = crowded_pole(V)
     assert map_quality(V, F, S0)["flips"] == 0
-    S, report = relax_hot_spots(energy, S0)
+    S, report = relax_hot_spots(energy, S0, vertex_adjacency(len(V), F))
     assert 0 < report.region_triangles <= MAX_REGION * len(F) and report.iterations > 0
     moved = np.any(S != S0, axis=1)
     near_pole = V[:, 2] > np.cos(0.3 + 0.25)  # the squeezed cap, plus a few edge rings
@@ -37,7 +37,7 @@ def test_a_crowded_spot_is_relaxed_and_nothing_outside_its_region_moves():
 def test_an_even_map_is_left_alone():
     V, F = shapes.icosphere(3)
     energy = SymmetricDirichlet(V * np.array([1.3, 1.0, 0.8]), F, area_weight=8.0)
-    S, report = relax_hot_spots(energy, V)
+    S, report = relax_hot_spots(energy, V, vertex_adjacency(len(V), F))
     assert report.region_triangles == 0 and report.iterations == 0
     np.testing.assert_array_equal(S, V)
 
@@ -47,11 +47,11 @@ def test_squeeze_relief_lowers_the_energy_by_its_gain_and_moves_only_near_the_tr
     energy = SymmetricDirichlet(V, F, area_weight=8.0)
     S0 = crowded_pole(V, radius=0.15)
     squeezed = np.argsort(energy.triangle_values(S0))[-5:]  # the most crowded five
-    S, gain, figures = SqueezeRelief(energy)(S0, squeezed)
+    adjacency = vertex_adjacency(len(V), F)
+    S, gain, figures = SqueezeRelief(energy, adjacency)(S0, squeezed)
     assert gain > 0 and np.isclose(energy.value(S0) - energy.value(S), gain, rtol=1e-9)
     near = np.zeros(len(V), dtype=bool)
     near[F[squeezed].ravel()] = True
-    adjacency = vertex_adjacency(len(V), F)
     for _ in range(RINGS):
         near |= adjacency @ near.astype(np.float64) > 0
     moved = np.any(S != S0, axis=1)
@@ -64,5 +64,5 @@ def test_squeeze_relief_leaves_a_region_over_a_quarter_of_the_mesh_to_the_global
     V, F = shapes.icosphere(2)
     energy = SymmetricDirichlet(V, F, area_weight=8.0)
     S0 = crowded_pole(V)
-    S, gain, figures = SqueezeRelief(energy)(S0, np.arange(0, len(F), 8))  # every 8th triangle: rings cover most
+    S, gain, figures = SqueezeRelief(energy, vertex_adjacency(len(V), F))(S0, np.arange(0, len(F), 8))  # every 8th triangle: rings cover most
     assert S is S0 and gain == 0.0 and figures == {"skipped": 1}
