@@ -2,7 +2,8 @@
 
 One face is removed and pinned to a triangle; the rest is solved as a Tutte embedding with
 positive, row-normalized edge weights (convex combination maps are bijective), then lifted
-to the sphere. Optionally the edge weights are re-solved a few times, each multiplied by a
+to the sphere (the few long thin triangles whose chords that lift turns over get new heights
+for their corners: :func:`relift_flips`). Optionally the edge weights are re-solved a few times, each multiplied by a
 power of the local area ratio, so that regions the map crowds expand (area equalization).
 """
 
@@ -15,7 +16,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from .multigrid import one_solve
 from .sphere_quality import spherical_triangle_areas
-from .topology import boundary_loops, edge_table
+from .topology import boundary_loops, edge_table, vertex_adjacency
 from .vector import cross
 
 
@@ -88,6 +89,99 @@ def lift_to_sphere(X, cap, theta):
         P = np.column_stack([np.tan(theta) * X[cap], np.ones(len(cap))])
         S[cap] = P / np.linalg.norm(P, axis=1, keepdims=True)
     return S
+
+
+# Height re-lifts are for a few slivers: a lift with more flipped triangles has a worse problem
+# (the single-face pin on the horse flips 3,117, crowded to planar areas of 1e-28). The region
+# grows by these many edge rings until the heights are found, up to a size; HiGHS gets an
+# iteration cap (a count, not a time, so that the outcome does not depend on the machine).
+RELIFT_MOST_FLIPS = 100
+RELIFT_RINGS = (0, 1, 2, 4)
+RELIFT_MOST_VERTICES = 2000
+RELIFT_LP_ITERATIONS = 20000
+RELIFT_MARGIN = 1e-6  # of a face's height at the origin, which is of order one
+
+
+def relift_flips(S, X, F, movable, theta):
+    """``S`` (n, 3) from :func:`lift_to_sphere` of ``X`` (n, 2) at ``theta`` with its flipped
+    triangles turned back by new heights for a few ``movable`` (n,) bool vertices of the
+    stereographically lifted bulk, when there are such heights; otherwise ``S`` unchanged.
+
+    Inverse stereographic projection puts a bulk vertex at ``[X, H]`` scaled onto the sphere,
+    with the paraboloid height ``H = (k²|X|² − 1) / 2k``, ``k = cot(θ/2)``. For any heights, a
+    triangle's chord keeps the orientation it has in the plane exactly when the plane through
+    its three lifted corners meets the height axis on the side that orientation asks for: a
+    condition linear in the heights. A long thin triangle hugging the pinned loop (the horse
+    split 4:1) can fail it for the paraboloid. A linear program moves the heights of its
+    corners, and of edge rings around them when that is not enough, by the least total amount
+    that satisfies it on every triangle they touch; each vertex stays on its meridian.
+    """
+    flipped = _flipped(S, F)
+    seed = np.zeros(len(S), dtype=bool)
+    seed[F[flipped].ravel()] = True
+    seed &= movable
+    if not seed.any() or flipped.sum() > RELIFT_MOST_FLIPS:
+        return S
+    k = 1.0 / np.tan(theta / 2)
+    H = (k * k * np.einsum("ij,ij->i", X, X) - 1.0) / (2.0 * k)
+    adjacency = vertex_adjacency(len(S), F)
+    region = seed
+    for rings in np.diff(RELIFT_RINGS, prepend=0):
+        for _ in range(rings):
+            region = region | ((adjacency @ region.astype(np.float64) > 0) & movable)
+        if region.sum() > RELIFT_MOST_VERTICES:
+            break
+        heights = _relifted_heights(X, F, H, region)
+        if heights is not None:
+            lifted = np.column_stack([X[region], heights])
+            S = S.copy()
+            S[region] = lifted / np.linalg.norm(lifted, axis=1, keepdims=True)
+            break
+    return S
+
+
+def _relifted_heights(X, F, H, region):
+    """Heights (r,) for the ``region`` (n,) bool's vertices closest to ``H`` in total (L1) with
+    every triangle touching them oriented as in the plane, or None when there are none."""
+    from scipy.optimize import linprog
+
+    faces = F[region[F].any(axis=1)]
+    corners = X[faces]  # (m, 3, 2)
+    orientation = _orientation(*corners.transpose(1, 0, 2))
+    origin = np.zeros_like(corners[:, 0])
+    # barycentric coordinates of the origin: the face plane's height there is Σ β_c H_c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        beta = np.stack([_orientation(origin, corners[:, 1], corners[:, 2]),
+                         _orientation(corners[:, 0], origin, corners[:, 2]),
+                         _orientation(corners[:, 0], corners[:, 1], origin)], axis=1) / orientation[:, None]
+    if not np.isfinite(beta).all():  # a triangle without area in the plane: no height can help
+        return None
+    # the lifted chord's orientation is sign(height at origin) · sign(planar orientation): each
+    # face needs  sign(o) · Σ β_c H_c ≥ margin
+    weight = np.sign(orientation)[:, None] * beta
+    scale = np.abs(weight).max(axis=1)  # each row divided by its largest coefficient, for HiGHS
+    weight /= scale[:, None]
+    index = np.full(len(X), -1)
+    members = np.flatnonzero(region)
+    index[members] = np.arange(len(members))
+    inside = region[faces]
+    face_index = np.nonzero(inside)[0]
+    r = len(members)
+    G = sp.csr_matrix((-weight[inside], (face_index, index[faces[inside]])), shape=(len(faces), r))
+    fixed = np.where(inside, 0.0, weight * H[faces]).sum(axis=1)
+    identity = sp.identity(r, format="csr")
+    # variables: the heights h (r) and their distances t (r) from H: t ≥ |h − H|
+    A_ub = sp.vstack([sp.hstack([G, sp.csr_matrix((len(faces), r))]), sp.hstack([identity, -identity]),
+                      sp.hstack([-identity, -identity])]).tocsr()
+    b_ub = np.concatenate([fixed - RELIFT_MARGIN / scale, H[members], -H[members]])
+    result = linprog(np.r_[np.zeros(r), np.ones(r)], A_ub=A_ub, b_ub=b_ub, bounds=(None, None), method="highs",
+                     options={"maxiter": RELIFT_LP_ITERATIONS})
+    return result.x[:r] if result.status == 0 else None
+
+
+def _orientation(a, b, c):
+    """Twice the signed areas (m,) of the planar triangles with corners ``a``, ``b``, ``c`` (m, 2)."""
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
 
 
 def _face_pin(F, face):
@@ -211,6 +305,9 @@ def _split_regions(V, F):
         if not pinched.any() and not spanning.any():
             return cap if _is_disk(F[cap], n) and _is_disk(F[~cap], n) else None
         cap |= pinched[F].any(axis=1) | spanning
+        while spanning.any():  # each chord moved into the cap exposes the next along the loop
+            spanning = regions.spanning(~cap)
+            cap |= spanning
     return None
 
 
@@ -309,9 +406,13 @@ def _best_height(spread_at, previous=None, near=0.75):
 def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):
     """Solve, lift, and re-solve with area-ratio weights (at most ``reweightings`` times, and no
     more once a bijective map's spread is below ``GOOD_SPREAD``); the best bijective map found.
+    When none of the lifts is bijective, the last accepted one's slivers get new heights
+    (:func:`relift_flips`): a last resort, since a relifted sliver is barely valid, which the
+    optimizer pays for (the horse, whose first lift is bijective, would need 96 iterations from
+    a relifted later one instead of 39).
 
     Returns ``(S, spread, re-solves done)``; ``S`` has flips only when no bijective map was
-    found (with ``give_up_on_flips``, as soon as the plain map flips).
+    found (with ``give_up_on_flips``, as soon as the plain map flips, without a relift).
     """
     height = [None]  # the last lift's best height
 
@@ -325,7 +426,9 @@ def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):
         return S, *_log_area_spread(S, F, share)
 
     weights = np.ones(len(solver.table.edges))
-    S, spread, log_ratio = lift(solver.solve(weights))
+    X = solver.solve(weights)
+    S, spread, log_ratio = lift(X)
+    lifted = (X, np.exp(height[0]))  # the accepted map's planar positions and loop height
     best = (S, spread) if _flips(S, F) == 0 else None
     if best is None and give_up_on_flips:
         return S, spread, 0
@@ -338,19 +441,30 @@ def _reweighted(F, share, solver, reweightings, gamma, give_up_on_flips=False):
         edge_log_ratio = np.bincount(face_edges, weights=np.repeat(log_ratio, 3), minlength=len(weights)) / edge_faces
         trial_weights = weights * np.exp(step * np.clip(edge_log_ratio, -20.0, 20.0))
         trial_weights /= np.exp(np.mean(np.log(trial_weights)))
-        trial, trial_spread, trial_log_ratio = lift(solver.solve(trial_weights))
+        X = solver.solve(trial_weights)
+        trial, trial_spread, trial_log_ratio = lift(X)
         if trial_spread < spread:
             S, spread, log_ratio, weights = trial, trial_spread, trial_log_ratio, trial_weights
+            lifted = (X, np.exp(height[0]))
             step = min(1.5 * step, 1.0)
             if _flips(S, F) == 0 and (best is None or spread < best[1]):
                 best = (S, spread)
         else:
             step *= 0.5
     if best is not None:
-        S, spread = best
-    return S, spread, done
+        return (*best, done)
+    movable = np.ones(solver.n, dtype=bool)  # the stereographically lifted vertices
+    movable[solver.pinned] = False
+    movable[solver.cap] = False
+    S = relift_flips(S, lifted[0], F, movable, lifted[1])
+    return S, _log_area_spread(S, F, share)[0], done
+
+
+def _flipped(S, F):
+    """Triangles (m,) bool whose chord turns away from the origin (or has no area)."""
+    a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
+    return np.einsum("ij,ij->i", a, cross(b, c)) <= 0
 
 
 def _flips(S, F):
-    a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
-    return int(np.sum(np.einsum("ij,ij->i", a, cross(b, c)) <= 0))
+    return int(_flipped(S, F).sum())
