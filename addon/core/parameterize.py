@@ -36,7 +36,7 @@ def signed_volume(V, F):
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
-def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progress=None):
+def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progress=None, validated=False):
     """Map a closed genus-0 triangle mesh bijectively onto the unit sphere.
 
     Parameters
@@ -51,6 +51,9 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
     time_limit : float or None
         Seconds the trust-region stages may take together; the best map so far is kept.
     progress : callable(fraction, message) or None
+    validated : bool
+        The caller has already checked these very arrays (:func:`validate.require_surface`),
+        so the validation is not run again (at 500k faces it takes about 0.7 s).
 
     Returns
     -------
@@ -68,9 +71,10 @@ def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progr
     started = time.perf_counter()
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
-    checked = validate_mesh(V, F)
-    if not checked.accepted:
-        raise MeshRefused(checked.reason, checked)
+    if not validated:
+        checked = validate_mesh(V, F)
+        if not checked.accepted:
+            raise MeshRefused(checked.reason, checked)
     inward = signed_volume(V, F) < 0
     work_F = F[:, ::-1] if inward else F  # optimize an outward copy, mirror back at the end
     notify = progress or (lambda fraction, message: None)

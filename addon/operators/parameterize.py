@@ -64,19 +64,20 @@ class OCTAWAVE_OT_parameterize(common.SelectedMeshesOperator, jobs.JobOperator, 
 
 
 def cached_parameterization(V, F, method, iterations, folder, progress):
-    """``parameterize`` through the sphere-map cache in ``folder`` (None: no cache). A cache that
-    cannot be written is noted in the report; it never fails the parameterization."""
+    """``parameterize`` of a surface :func:`common.surface_arrays` accepted, through the sphere-map
+    cache in ``folder`` (None: no cache). A cache that cannot be written is noted in the report;
+    it never fails the parameterization."""
     from ..core.parameterize import parameterize
     from ..core.sphere_cache import SphereCache, cache_key
 
     if folder is None:
-        return parameterize(V, F, method=method, max_iterations=iterations, progress=progress)
+        return parameterize(V, F, method=method, max_iterations=iterations, progress=progress, validated=True)
     cache, key = SphereCache(folder), cache_key(V, F, method=method, iterations=iterations)
     hit = cache.load(key, len(V))
     if hit is not None:
         progress(1.0, "read from the cache")
         return hit[0], dict(hit[1], cached=True)
-    S, report = parameterize(V, F, method=method, max_iterations=iterations, progress=progress)
+    S, report = parameterize(V, F, method=method, max_iterations=iterations, progress=progress, validated=True)
     try:
         cache.store(key, S, {k: v for k, v in report.items() if not k.endswith("_history")})
     except OSError as error:

@@ -66,6 +66,18 @@ def test_a_mesh_that_is_not_a_closed_genus_0_surface_is_refused_with_the_validat
         parameterize(*mesh)
 
 
+def test_a_surface_the_caller_validated_is_not_validated_again(monkeypatch):
+    from addon.core import parameterize as module
+
+    calls, validate = [], module.validate_mesh
+    monkeypatch.setattr(module, "validate_mesh", lambda V, F: calls.append(len(V)) or validate(V, F))
+    V, F = shapes.icosphere(1)
+    plain, _ = parameterize(V, F)
+    assert calls == [len(V)]
+    trusted, _ = parameterize(V, F, validated=True)
+    assert calls == [len(V)] and np.array_equal(trusted, plain)
+
+
 SHARED = ["sphere.obj", "spot_low_resolution.obj", "decimated-knight.off", "cow.off", "bunny.obj",
           "decimated-max.obj", "fandisk.off", "armadillo.obj"]
 
