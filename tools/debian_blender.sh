@@ -3,7 +3,7 @@
 # numpy 2.2), with OctaWave installed from the built cp313 zip by Blender's extension tool, then
 # the checks that need a real window (modal operators, Esc, undo, the drawn panel) in the same
 # Blender under Xvfb with software OpenGL. The Debian root is made with debootstrap when missing
-# (about 2 GB, a minute or two; the downloaded packages are deleted once installed).
+# (about 1.7 GB, a minute or two; the downloaded packages are deleted once installed).
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 root="${OCTAWAVE_DEBIAN_ROOT:-/var/cache/octawave/debian13}"

@@ -3,8 +3,9 @@
 One face is removed and pinned to a triangle; the rest is solved as a Tutte embedding with
 positive, row-normalized edge weights (convex combination maps are bijective), then lifted
 to the sphere (the few long thin triangles whose chords that lift turns over get new heights
-for their corners: :func:`relift_flips`). Optionally the edge weights are re-solved a few times, each multiplied by a
-power of the local area ratio, so that regions the map crowds expand (area equalization).
+for their corners: :func:`relift_flips`). Optionally the edge weights are re-solved a few
+times, each multiplied by a power of the local area ratio, so that regions the map crowds
+expand (area equalization).
 """
 
 from dataclasses import dataclass
