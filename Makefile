@@ -32,8 +32,10 @@ PYTEST := -m pytest -q -n $(WORKERS) --dist loadfile
 test-main: $(VENV)/.installed
 	$(VENV)/bin/python $(PYTEST)
 
+# The 4.2 floor checks the operators and the harness against that Blender; the core tests (numpy
+# only, and .venv42 has the same Python, numpy, scipy and PyWavelets as .venv) run in test-main.
 test-42: $(VENV42)/.installed
-	$(VENV42)/bin/python $(PYTEST)
+	$(VENV42)/bin/python $(PYTEST) tests/blender tests/harness
 
 test-blender: $(VENV)/.installed
 	tools/debian_blender.sh
