@@ -14,6 +14,8 @@ import numpy as np
 
 from addon.core import multigrid
 
+from .shapes import icosahedron
+
 NAME = "scale"
 DESCRIPTION = ("time and peak memory of parameterize, bake and compress on generated 10k/100k/500k-face meshes "
                "(UV and geodesic spheres)")
@@ -57,12 +59,7 @@ def uv_sphere(faces):
 def geodesic_sphere(faces):
     """Icosahedron with each face cut into ν² triangles (class I geodesic sphere, 20ν² faces,
     ν nearest to ``faces``): every triangle has nearly the same shape at every size."""
-    t = (1 + 5 ** 0.5) / 2
-    C = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
-                  [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]])
-    T = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
-                  [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
-                  [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
+    C, T = icosahedron()
     nu = max(1, int(round((faces / 20) ** 0.5)))
     i, j = np.nonzero(np.add.outer(np.arange(nu + 1), np.arange(nu + 1)) <= nu)
     point = np.full((nu + 1, nu + 1), -1)
