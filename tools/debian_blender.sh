@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Run the operator and harness tests inside Debian 13's own Blender binary (4.3.2, Python 3.13,
-# numpy 2.2), with OctaWave installed from the built cp313 zip by Blender's extension tool, then
+# Run the core, operator and harness tests inside Debian 13's own Blender binary (4.3.2, Python
+# 3.13, numpy 2.2), with OctaWave installed from the built cp313 zip by Blender's extension tool, then
 # the checks that need a real window (modal operators, Esc, undo, the drawn panel) in the same
 # Blender under Xvfb with software OpenGL. The Debian root is made with debootstrap when missing
 # (about 1.7 GB, a minute or two; the downloaded packages are deleted once installed).
@@ -44,15 +44,16 @@ chroot "$root" /bin/bash -c "
   blender --version | head -1
   blender --command extension install-file -r user_default -e /work/$(basename "$zip_file") 2>/dev/null | tail -1
   cd /work/octawave
-  # Two Blender processes at once (the machine's two cores), about two minutes each: the
-  # harness's subprocess tests, and the operator tests with the rest of the harness. Each has
-  # its own pytest temporary root; their logs are printed in turn.
+  # Two Blender processes at once (the machine's two cores), two to three minutes each: the
+  # harness's subprocess tests with the core tests (another numpy than the venvs' 1.26), and
+  # the operator tests with the rest of the harness. Each has its own pytest temporary root;
+  # their logs are printed in turn.
   run_tests() {
     name=\$1; shift
     blender -b --python-exit-code 1 --python tests/run_in_blender.py -- -q -p no:cacheprovider \
       --basetemp=/tmp/octawave-pytest-\$name \"\$@\" >/tmp/octawave-\$name.log 2>&1
   }
-  run_tests cli tests/harness/test_cli.py & cli=\$!
+  run_tests cli tests/harness/test_cli.py tests/core & cli=\$!
   run_tests operators tests/blender tests/harness --ignore=tests/harness/test_cli.py & operators=\$!
   status=0
   wait \$cli || status=1

@@ -3,13 +3,13 @@ in place of a good one."""
 
 import os
 import subprocess
-import sys
 import textwrap
 
 import pytest
 
 from addon.core import atomic_file
 from addon.core.atomic_file import write_atomically
+from headless.launch import python_command
 from tests.conftest import REPO
 
 
@@ -50,12 +50,13 @@ def test_a_killed_writer_leaves_the_old_file_in_place(tmp_path):
         atomic_file.os.fsync = slow_fsync
         atomic_file.write_atomically({str(path)!r}, b"y" * 5_000_000)
     """)
-    writer = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    (tmp_path / "writer.py").write_text(script)
+    writer = subprocess.Popen(python_command(str(tmp_path / "writer.py")), stdout=subprocess.PIPE, text=True)
     try:
-        assert writer.stdout.readline().strip() == "written"
+        assert "written" in iter(lambda: writer.stdout.readline().strip(), "")  # after a Blender binary's banner
     finally:
         writer.kill()
         writer.wait()
     assert path.read_bytes() == b"the good stream"
-    leftovers = [name for name in os.listdir(tmp_path) if name != "a.owv"]
+    leftovers = [name for name in os.listdir(tmp_path) if name not in ("a.owv", "writer.py")]
     assert all(name.startswith(".a.owv.") and name.endswith(".tmp") for name in leftovers)

@@ -1,6 +1,5 @@
 import os
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -9,6 +8,7 @@ from addon.core.distortion_energy import SymmetricDirichlet
 from addon.core.threads import CHUNK, chunks, in_background, thread_count, thread_map
 from addon.core.trust_region import flip_times, tangent_bases
 from tests import shapes
+from headless.launch import python_command
 from tests.conftest import REPO
 
 
@@ -69,26 +69,28 @@ def test_with_one_thread_in_background_calls_only_when_the_result_is_asked_for(m
 BLAS_SCRIPT = """
 import hashlib, sys
 import numpy as np
-sys.path.insert(0, sys.argv[1])
+sys.path.insert(0, {repo!r})
 from addon.core.parameterize import parameterize
 from addon.core.sequence_codec import _least_squares
 from tests.meshdata import load
-V, F = load(sys.argv[2])
+V, F = load({mesh!r})
 S, _ = parameterize(V, F)
 rng = np.random.default_rng(0)
 fits = [_least_squares(np.asfortranarray(rng.random((5261, p))), rng.random(5261)) for p in range(4, 20)]
-print(hashlib.sha1(S.tobytes() + b"".join(fit.tobytes() for fit in fits)).hexdigest())
+print("digest", hashlib.sha1(S.tobytes() + b"".join(fit.tobytes() for fit in fits)).hexdigest())
 """
 
 
-def test_results_do_not_depend_on_how_many_threads_blas_has(data):
+def test_results_do_not_depend_on_how_many_threads_blas_has(data, tmp_path):
     """OpenBLAS splits long dot products and some long matrix-vector reductions over its threads;
     the parameterization's and the sequence predictor's sums avoid it, so the map and the
     streams are the same bits on a machine with another number of cores (before: the 5k-vertex
     head's map differed between one BLAS thread and two)."""
-    mesh = data("meshes", "decimated-max.obj")
-    digests = {subprocess.run([sys.executable, "-c", BLAS_SCRIPT, REPO, mesh], capture_output=True, text=True, check=True,
-                              env={**os.environ, "OPENBLAS_NUM_THREADS": threads, "OCTAWAVE_THREADS": threads},
-                              timeout=120).stdout
-               for threads in ("1", "2")}
+    script = tmp_path / "digest.py"
+    script.write_text(BLAS_SCRIPT.format(repo=REPO, mesh=data("meshes", "decimated-max.obj")))
+    digests = set()
+    for threads in ("1", "2"):
+        out = subprocess.run(python_command(str(script)), capture_output=True, text=True, check=True, timeout=120,
+                             env={**os.environ, "OPENBLAS_NUM_THREADS": threads, "OCTAWAVE_THREADS": threads}).stdout
+        digests |= {line for line in out.splitlines() if line.startswith("digest ")}  # not a Blender binary's banner
     assert len(digests) == 1, digests

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.integrate
 
 from addon.core import mother_wavelets as mw
 from addon.core.wavelet_network import farthest_points, fit_network, orthogonal_least_squares
@@ -19,7 +20,7 @@ def test_analytic_derivatives_match_finite_differences(family):
 @pytest.mark.parametrize("family", mw.FAMILIES)
 def test_every_mother_wavelet_has_zero_mean(family):
     u = np.linspace(-30, 30, 600001)
-    assert abs(np.trapz(mw.profile(family, u)[0], u)) < 1e-6
+    assert abs(scipy.integrate.trapezoid(mw.profile(family, u)[0], u)) < 1e-6
 
 
 def test_beta_wavelets_vanish_outside_their_support_and_peak_at_one():
