@@ -55,6 +55,7 @@ def _beta_family(order):
 
     def profile(u):
         inside = np.abs(u) < 1.0
+        u = np.where(inside, u, 0.0)  # far outside, the degree-12 polynomial would overflow
         return np.where(inside, P.polyval(u, value), 0.0), np.where(inside, P.polyval(u, slope), 0.0)
 
     return profile
