@@ -17,6 +17,14 @@ MAX_TRAINING_POINTS = 200  # handles beyond this are farthest-point subsampled f
 DEFAULT_ROI_RADIUS = 0.25  # × bounding-box diagonal, when no region of interest is given
 
 
+def handle_network(V, handles, targets, units=15, families=FAMILIES):
+    """The wavelet network that maps the handles' rest positions ``V[handles]`` (h, 3) to their
+    motions ``targets − V[handles]`` (h, 3), trained on at most MAX_TRAINING_POINTS of them."""
+    rest = V[handles]
+    train = farthest_points(rest, MAX_TRAINING_POINTS) if len(rest) > MAX_TRAINING_POINTS else np.arange(len(rest))
+    return fit_network(rest[train], (targets - rest)[train], units=units, families=families, holdout=0.25)
+
+
 def grow_region(V, F, seeds, radius):
     """Vertices within edge-path distance ``radius`` of any seed (sorted indices)."""
     E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
@@ -36,10 +44,13 @@ class HandleDeformer:
     targets : (h, 3) float     where the handles go at the last layer
     roi : (r,) int or None     region of interest (None: grown from the handles)
     units : int                wavelet-network hidden units (0: no network, identity rotations first)
+    network : WaveletNetwork   trained already (a stream's): used instead of training one
+    start : str or None        'network' or 'identity' start of the rotations; None: the one with
+                               the lower editing energy on the last layer
     """
 
     def __init__(self, V, F, handles, targets, roi=None, roi_radius=DEFAULT_ROI_RADIUS, units=15,
-                 families=FAMILIES, rotation_iterations=3):
+                 families=FAMILIES, rotation_iterations=3, network=None, start=None):
         started = time.perf_counter()
         self.V = np.asarray(V, dtype=np.float64)
         F = np.asarray(F, dtype=np.int64)
@@ -52,6 +63,8 @@ class HandleDeformer:
             raise ValueError("handle indices must be distinct vertices of the mesh")
         if self.targets.shape != (len(self.handles), 3) or not np.isfinite(self.targets).all():
             raise ValueError(f"need one finite target per handle ({len(self.handles)}), got {self.targets.shape}")
+        if start not in (None, "network", "identity") or (start == "network" and network is None):
+            raise ValueError(f"the rotations start from the network (given one) or the identity, not '{start}'")
         d = bbox_diagonal(self.V)
         if roi is None:
             roi = grow_region(self.V, F, self.handles, roi_radius * d) if roi_radius < 1 else np.arange(n)
@@ -59,14 +72,13 @@ class HandleDeformer:
         self.fixed = np.setdiff1d(np.arange(n), self.roi)
         self.editor = LaplacianEditor(self.V, F, np.concatenate([self.handles, self.fixed]))
         self.iterations = rotation_iterations
-        self.network, self.start, self.start_energies, self._last_layer = None, "identity", None, None
-        displacement = self.targets - self.V[self.handles]
-        if units:
-            train = (farthest_points(self.V[self.handles], MAX_TRAINING_POINTS)
-                     if len(self.handles) > MAX_TRAINING_POINTS else np.arange(len(self.handles)))
-            self.network = fit_network(self.V[self.handles][train], displacement[train], units=units, families=families,
-                                       holdout=0.25)
-            self.prediction = self.network(self.V[self.roi])
+        self.network, self.start, self.start_energies, self._last_layer = None, start or "identity", None, None
+        if network is None and units and start is None:
+            network = handle_network(self.V, self.handles, self.targets, units, families)
+        if network is not None:
+            self.network = network
+            self.prediction = network(self.V[self.roi])
+        if start is None and network is not None:
             # Keep the network's start only where it leads to a lower editing energy than the
             # identity start (decided once, on the last layer): with few scattered handles the
             # network can predict the motion between them worse than no guess at all.

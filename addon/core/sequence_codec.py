@@ -542,6 +542,7 @@ class SequenceEncoder:
                 shared = first_with_key.get(key)
                 if shared is None:
                     first_with_key[key] = k
+                    model = model_layers.trained(model, frames[model.reference], self.faces)
                 payload = model_layers.payload(k, model, shared)
                 decoded[k] = model_layers.regenerate(model, decoded[model.reference], self.faces, deformers)
                 data += owv_stream.chunk("MODL", payload)
@@ -840,7 +841,7 @@ def decode_sequence(data, progress=None):
     edited = []  # the group of each handle-predicted layer
     for k, (kind, payload, _) in enumerate(frame_chunks):
         if kind == "MODL":
-            model = model_layers.read(payload, k, n, model_coded)
+            model = model_layers.read(payload, k, n, model_coded, version)
             if _is_intra(k, header) or model.reference in model_coded:
                 raise OwvError(f"layer {k} is model-coded where the stream needs geometry")
             model_coded[k] = model

@@ -57,12 +57,18 @@ def _subdivided(V, F):
     return V / np.linalg.norm(V, axis=1, keepdims=True), F
 
 
-def bending_stream():
-    """Five layers of a 642-vertex sphere whose top cap turns back and forth (a variational
-    edit): its inter layers are handle-predicted (the stream has an ``HNDL`` chunk)."""
+def _sphere():
+    """The icosahedron subdivided three times: a unit sphere of 642 vertices, (V, F)."""
     _, F, S = _ellipsoid()
     for _ in range(3):
         S, F = _subdivided(S, F)
+    return S, F
+
+
+def bending_stream():
+    """Five layers of a 642-vertex sphere whose top cap turns back and forth (a variational
+    edit): its inter layers are handle-predicted (the stream has an ``HNDL`` chunk)."""
+    S, F = _sphere()
     top, bottom = np.argsort(S[:, 2])[-20:], np.argsort(S[:, 2])[:20]
     editor = LaplacianEditor(S, F, np.concatenate([top, bottom]))
     frames = [S]
@@ -76,15 +82,23 @@ def bending_stream():
 def triples_stream():
     """Four layers of the 642-vertex sphere squashed and twisted a little more each time, at a
     step whose residuals are mostly −1, 0, 1: its layers hold Huffman-coded triples."""
-    _, F, S = _ellipsoid()
-    for _ in range(3):
-        S, F = _subdivided(S, F)
+    S, F = _sphere()
     frames = []
     for k in range(4):
         angle = 0.2 * k * S[:, 2]
         x, y = np.cos(angle) * S[:, 0] - np.sin(angle) * S[:, 1], np.sin(angle) * S[:, 0] + np.cos(angle) * S[:, 1]
         frames.append(np.column_stack([x * (1 + 0.07 * k), y, S[:, 2] * (1 - 0.05 * k)]))
     return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 1e-2, handle_fraction=0.0).data
+
+
+def network_stream():
+    """Four layers of the 642-vertex sphere, layers 1–3 model-coded as one handle edit that
+    bends its caps sideways: the first ``MODL`` chunk carries a trained wavelet network."""
+    S, F = _sphere()
+    handles = np.concatenate([np.argsort(S[:, 2])[-15:], np.argsort(S[:, 2])[:15]])
+    targets = S[handles] + 0.3 * S[handles, 2:] ** 2 * [1.0, 0.0, 0.0]
+    models = {k: DeformModel(0, k / 3, handles, targets, None, 1.0, 5, 3) for k in (1, 2, 3)}
+    return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack([S] * 4), 1e-4, models=models).data
 
 
 def integer_block_kinds(data):
@@ -156,7 +170,8 @@ def run(args):
     seeds = (("mesh", ellipsoid_stream(), compress.decode, "HEAD", total),
              ("sequence", sequence_stream(), decode_sequence, "SEQH", total),
              ("handle-predicted sequence", bending_stream(), decode_sequence, "SEQH", total // 5),  # Laplacian solves
-             ("Huffman-coded sequence", triples_stream(), decode_sequence, "SEQH", total // 2))
+             ("Huffman-coded sequence", triples_stream(), decode_sequence, "SEQH", total // 2),
+             ("wavelet-network sequence", network_stream(), decode_sequence, "SEQH", total // 10))
     for name, data, decode, header, count in seeds:
         rng = np.random.default_rng(12_345)
         stats = {}

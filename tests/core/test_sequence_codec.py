@@ -1,5 +1,7 @@
 """The sequence codec on a small sphere whose sphere map is itself: hand-checkable properties."""
 
+import struct
+
 import numpy as np
 import pytest
 
@@ -348,27 +350,109 @@ def test_hostile_huffman_blocks_are_refused():
         sc._unpack_ints(sc.Reader(bytes(nested), "test"), 3000)
 
 
-def test_model_coded_layers_are_regenerated_by_the_decoder(sphere, encoder):
+def bent_caps(V, F):
+    """Five layers of a sphere whose caps the handle deformer bends sideways (units: 5), and
+    the models that code layers 1–3: (frames, models)."""
     from addon.core.deform import HandleDeformer
     from addon.core.model_layers import DeformModel
 
-    V = sphere[0]
-    handles = np.concatenate([np.argsort(V[:, 2])[-6:], np.argsort(V[:, 2])[:6]])  # top and bottom caps
-    targets = V[handles] + np.where(V[handles, 2:] > 0, [0.3, 0.0, 0.1], 0.0)
-    deformer = HandleDeformer(V, sphere[1], handles, targets, roi_radius=1.0, units=5)
+    handles = np.concatenate([np.argsort(V[:, 2])[-15:], np.argsort(V[:, 2])[:15]])  # top and bottom caps
+    targets = V[handles] + 0.3 * V[handles, 2:] ** 2 * [1.0, 0.0, 0.0]
+    deformer = HandleDeformer(V, F, handles, targets, roi_radius=1.0, units=5, rotation_iterations=10)
     frames = np.stack([V] + [deformer.layer(k / 4)[0] for k in range(1, 5)])
-    models = {k: DeformModel(0, k / 4, handles, targets, None, 1.0, 5, 10) for k in (1, 2, 3)}
-    encoded = encoder.encode(frames, 1e-5, models=models)
-    decoded = sc.decode_sequence(encoded.data)
+    return frames, {k: DeformModel(0, k / 4, handles, targets, None, 1.0, 5, 10) for k in (1, 2, 3)}
+
+
+@pytest.fixture(scope="module")
+def handle_edit(sphere, encoder):
+    """:func:`bent_caps` of the sphere, encoded: (frames, models, encoded)."""
+    frames, models = bent_caps(*sphere[:2])
+    return frames, models, encoder.encode(frames, 1e-5, models=models)
+
+
+def _model_chunk(data, k):
+    return next(body for kind, body, _ in owv_stream.read_chunks(data) if kind == "MODL" and body[:4] == k.to_bytes(4, "little"))
+
+
+def test_model_coded_layers_are_regenerated_by_the_decoder(handle_edit, encoder, monkeypatch):
+    from addon.core import deform
+
+    frames, models, encoded = handle_edit
+    monkeypatch.setattr(deform, "fit_network", lambda *args, **kwargs: pytest.fail("the decoder trained a network"))
+    decoded = sc.decode_sequence(encoded.data)  # the stream carries the encoder's network and start
     np.testing.assert_array_equal(decoded.frames, encoded.decoded)
     assert [layer.model for layer in encoded.layers] == [False, True, True, True, False]
     geometry = encoder.encode(frames, 1e-5)
-    for k in (1, 2, 3):
-        assert encoded.layers[k].bytes < 0.5 * geometry.layers[k].bytes  # 202 B vs 697-4,300 B here
-        # regenerated from the decoded rest layer: off by about the rest layer's quantization
-        assert np.abs(decoded.frames[k] - frames[k]).max() < 20 * 1e-5
+    # 653 B (the handles, targets and network), then 29 B each; geometry-coded 1,361, 400 and 362 B
+    assert sum(encoded.layers[k].bytes for k in (1, 2, 3)) < 0.5 * sum(geometry.layers[k].bytes for k in (1, 2, 3))
+    # the operator's network and start, regenerated on the decoded rest layer: off by less than its step
+    assert np.abs(decoded.frames[1:4] - frames[1:4]).max() < 1e-5
     with pytest.raises(ValueError, match="cannot be model-coded"):
         encoder.encode(frames, 1e-5, models={0: models[1]})
+
+
+def test_a_model_layer_follows_its_rest_layer_smoothly(handle_edit, sphere):
+    """What a decoder's numerics can move the rest layer by moves a model-coded layer by as
+    little: its network is the stream's, not retrained (retraining on a rest moved by 1e-6
+    kept 3 units on one numpy build and none on another, which moved the layer by 5e-4)."""
+    from addon.core import model_layers
+
+    _, _, encoded = handle_edit
+    model = model_layers.read(_model_chunk(encoded.data, 1), 1, len(sphere[0]), {})
+    moved = encoded.decoded[0] + np.random.default_rng(3).normal(scale=1e-6, size=encoded.decoded[0].shape)
+    layer = model_layers.regenerate(model, moved, sphere[1], {})
+    assert np.abs(layer - encoded.decoded[1]).max() < 1e-5
+
+
+def test_a_version_8_stream_has_its_model_layers_trained_again_by_the_decoder(handle_edit, sphere, monkeypatch):
+    from addon.core import deform, model_layers
+
+    _, _, encoded = handle_edit
+    model = model_layers.read(_model_chunk(encoded.data, 1), 1, len(sphere[0]), {})
+    v8 = _rebuilt(encoded.data, lambda kind, body: (kind, model_layers.payload(1, model, version=8)
+                                                    if body == _model_chunk(encoded.data, 1) else body))
+    v8 = v8[:4] + (8).to_bytes(2, "little") + v8[6:]
+    trainings = []
+    fit = deform.fit_network
+    monkeypatch.setattr(deform, "fit_network", lambda *args, **kwargs: trainings.append(1) or fit(*args, **kwargs))
+    decoded = sc.decode_sequence(v8)
+    assert len(trainings) == 1 and len(v8) < len(encoded.data)  # one deformation, its network not sent
+    # the same training as the encoder's, on the same rest: only the network's float32 rounding differs
+    np.testing.assert_allclose(decoded.frames, encoded.decoded, rtol=0, atol=1e-6)
+
+
+def test_a_model_layer_with_a_malformed_network_is_refused(handle_edit, sphere):
+    from dataclasses import replace
+
+    from addon.core import model_layers
+    from addon.core.wavelet_network import WaveletNetwork
+
+    _, models, encoded = handle_edit
+    network = WaveletNetwork(["mexican_hat", "beta2"], np.full((2, 3), 0.5), np.array([0.25, 0.5]),
+                             np.ones((2, 3)), np.eye(3), np.zeros(3), np.zeros(3), 1.0)
+    model = replace(models[1], start="network", network=network)
+    body = model_layers.payload(1, model)
+    floats = len(body) - 4 * (16 + 7 * 2)  # where the f32 values start (after 2 family bytes)
+
+    def edited(offset, value, fmt="<f"):
+        changed = bytearray(body)
+        changed[offset:offset + struct.calcsize(fmt)] = struct.pack(fmt, value)
+        return bytes(changed)
+
+    assert model_layers.read(body, 1, len(sphere[0]), {}).network.families == ["mexican_hat", "beta2"]
+    for forged, reason in [(edited(floats - 4, 2, "<B"), "rotation start 2"),
+                           (edited(floats - 3, 6, "<B"), "units, its settings 5"),
+                           (edited(floats - 2, 6, "<B"), "unknown wavelet family"),
+                           (edited(floats + 12, 0.0), "box extent 0"),
+                           (edited(floats + 4 * (4 + 6), 20.0), "dilations outside"),
+                           (edited(floats + 4 * (4 + 6 + 2), float("nan")), "non-finite values"),
+                           (body + b"\0", "1 trailing bytes"), (body[:-1], "too short")]:
+        with pytest.raises(OwvError, match=reason):
+            model_layers.read(forged, 1, len(sphere[0]), {})
+    # the largest weights and the smallest box a stream can send: the guide is absurd, the layer finite
+    extreme = replace(network, W=np.full((2, 3), 3e38), A=np.full((3, 3), 3e38), scale=1e-45)
+    decoded = sc.decode_sequence(_with_model_chunk(encoded.data, 1, replace(model, network=extreme)))
+    assert np.isfinite(decoded.frames).all()
 
 
 @pytest.fixture(scope="module")
@@ -406,7 +490,7 @@ def test_a_model_layer_beyond_the_operators_limits_is_refused(model_coded):
 
     frames, models, data = model_coded
     sc.decode_sequence(_with_model_chunk(data, 1, models[1]))  # the rebuilt stream itself is fine
-    for change in ({"units": 255}, {"rotation_iterations": 101}):
+    for change in ({"units": 255, "start": "identity"}, {"rotation_iterations": 101}):
         with pytest.raises(OwvError, match="at most 100 and 100"):
             sc.decode_sequence(_with_model_chunk(data, 1, replace(models[1], **change)))
 

@@ -1,6 +1,6 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format versions 4 to 8 and are never rewritten to
+The files in ``streams/`` were written at format versions 4 to 9 and are never rewritten to
 make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
 steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
 decoder's arithmetic changed, and streams users already have would decode differently. Only a
@@ -18,11 +18,12 @@ from addon.core import compress, owv_stream, sequence_codec
 from addon.core.geometry_image import bake_geometry_image
 from addon.core.octahedral import sphere_to_square
 from addon.core.sequence import sequence_encoder
-from tests.core.test_sequence_codec import wobble
+from tests.core.test_sequence_codec import bent_caps, wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9"}  # the version 4 files kept their first names
+MODELLED = [version for version in owv_stream.READABLE if version >= 9]  # MODL chunks carry the network
 
 
 def still(version):
@@ -33,13 +34,17 @@ def moving(version):
     return HERE / f"wobble_33{SUFFIX[version]}.owv"
 
 
+def modelled(version):
+    return HERE / f"bent_caps_33{SUFFIX[version]}.owv"
+
+
 # FRAM flags of the golden sequence streams: intra at the fine step (9); handles and an image
 # layer (6), on smoothed references (22); linear only (0), on smoothed references (16). In the
 # version 6 stream layer 1's vertex residuals are a block of Huffman-coded triples; the version
 # 7 streams' MESH chunks are Edgebreaker walks; the version 8 sequence has no image layer
 # (handles alone: 4, 20), so its MESH chunk sends no unfolded positions.
 MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
-                8: [9, 4, 20, 16, 16]}
+                8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16]}
 
 
 def _decoded_still(data):
@@ -74,6 +79,20 @@ def test_a_sequence_stream_decodes_as_it_did(version):
     assert (decoded.uv is None) == (version >= 8)
 
 
+@pytest.mark.parametrize("version", MODELLED)
+def test_a_model_coded_sequence_stream_decodes_as_it_did_without_training(version, monkeypatch):
+    from addon.core import deform, model_layers
+
+    data = modelled(version).read_bytes()
+    monkeypatch.setattr(deform, "fit_network", lambda *args, **kwargs: pytest.fail("the decoder trained a network"))
+    decoded = sequence_codec.decode_sequence(data)
+    expected = np.load(f"{modelled(version)}.npz")
+    np.testing.assert_allclose(decoded.frames, expected["frames"], rtol=0, atol=1e-9)
+    bodies = [body for kind, body, _ in owv_stream.read_chunks(data) if kind == "MODL"]
+    first = model_layers.read(bodies[0], 1, decoded.header.vertices, {}, version)
+    assert len(bodies) == 3 and first.start == "network" and first.network.families == ["mexican_hat"] * 3 + ["beta2"] * 2
+
+
 @pytest.mark.parametrize("relabelled, reason", [(5, "integer block of unknown kind 32"),
                                                 (6, "unknown vertex order kind 2"), (7, "unknown position kind 2")])
 def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_came_later(relabelled, reason):
@@ -84,9 +103,9 @@ def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_c
 
 
 def _write():
-    """Write both streams of the current version and what they decode to (run only for a new
+    """Write the streams of the current version and what they decode to (run only for a new
     format version)."""
-    STILL, MOVING = still(owv_stream.VERSION), moving(owv_stream.VERSION)
+    STILL, MOVING, MODELLED = still(owv_stream.VERSION), moving(owv_stream.VERSION), modelled(owv_stream.VERSION)
     HERE.mkdir(exist_ok=True)
     V, F = icosphere(2)
     V = V * np.array([2.0, 1.0, 0.5])
@@ -103,7 +122,12 @@ def _write():
     MOVING.write_bytes(encoded.data)
     decoded = sequence_codec.decode_sequence(encoded.data)
     np.savez_compressed(f"{MOVING}.npz", frames=decoded.frames, faces=decoded.faces)
-    print(f"wrote {STILL} ({len(data)} bytes) and {MOVING} ({len(encoded.data)} bytes)", file=sys.stderr)
+    frames, models = bent_caps(V, F)
+    pulled = sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-5, models=models).data
+    MODELLED.write_bytes(pulled)
+    np.savez_compressed(f"{MODELLED}.npz", frames=sequence_codec.decode_sequence(pulled).frames)
+    print(f"wrote {STILL} ({len(data)} bytes), {MOVING} ({len(encoded.data)} bytes) and {MODELLED} "
+          f"({len(pulled)} bytes)", file=sys.stderr)
 
 
 if __name__ == "__main__":

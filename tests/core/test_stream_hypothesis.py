@@ -16,7 +16,8 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
 STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH"),
-           "handles": (fuzz.bending_stream, "SEQH"), "triples": (fuzz.triples_stream, "SEQH")}
+           "handles": (fuzz.bending_stream, "SEQH"), "triples": (fuzz.triples_stream, "SEQH"),
+           "network": (fuzz.network_stream, "SEQH")}
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -95,9 +96,17 @@ def test_sequences_with_huffman_blocks_are_refused_or_decoded(candidate):
     _check_sequence(candidate)
 
 
+@settings(FUZZ, max_examples=100)  # each decode runs Laplacian solves: fewer cases
+@given(mutated("network"))
+def test_model_coded_sequences_with_a_network_are_refused_or_decoded(candidate):
+    _check_sequence(candidate)
+
+
 def test_the_unmutated_streams_decode():
     assert compress.decode(stream("mesh")).header.size == 65
     assert len(decode_sequence(stream("sequence")).frames) == 6
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("handles"))][:3] == ["SEQH", "MESH", "HNDL"]
     assert fuzz.integer_block_kinds(stream("triples")).count(sequence_codec._TRIPLES) >= 2
     assert len(decode_sequence(stream("triples")).frames) == 4
+    assert [kind for kind, _, _ in owv_stream.read_chunks(stream("network"))].count("MODL") == 3
+    assert len(decode_sequence(stream("network")).frames) == 4
