@@ -33,7 +33,7 @@ quantized positions, so encoder and decoder predict from identical layers.
 """
 
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -462,6 +462,16 @@ class SequenceEncoder:
         self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
         self.size = size
+        self._trained = {}  # (deformation, its rest layer's bytes) → (start, network); rate control re-encodes
+
+    def _trained_model(self, model, rest):
+        """``model`` with its network and start (:func:`model_layers.trained`), trained once per rest layer."""
+        key = (model.key(), rest.tobytes())
+        if key not in self._trained:
+            trained = model_layers.trained(model, rest, self.faces)
+            self._trained[key] = trained.start, trained.network
+        start, network = self._trained[key]
+        return replace(model, start=start, network=network)
 
     def encode(self, frames, step, image_ratios=WAVELET_RATIOS, **options):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.
@@ -542,7 +552,7 @@ class SequenceEncoder:
                 shared = first_with_key.get(key)
                 if shared is None:
                     first_with_key[key] = k
-                    model = model_layers.trained(model, frames[model.reference], self.faces)
+                    model = self._trained_model(model, frames[model.reference])
                 payload = model_layers.payload(k, model, shared)
                 decoded[k] = model_layers.regenerate(model, decoded[model.reference], self.faces, deformers)
                 data += owv_stream.chunk("MODL", payload)

@@ -391,6 +391,18 @@ def test_model_coded_layers_are_regenerated_by_the_decoder(handle_edit, encoder,
         encoder.encode(frames, 1e-5, models={0: models[1]})
 
 
+def test_rate_control_trains_each_deformation_once(handle_edit, sphere, monkeypatch):
+    from addon.core import model_layers
+
+    frames, models, _ = handle_edit
+    calls = []
+    trained = model_layers.trained
+    monkeypatch.setattr(model_layers, "trained", lambda *args: calls.append(1) or trained(*args))
+    encoder = sequence_encoder(*sphere, len(sphere[0]), size=33)  # its own: the fixture's has trained already
+    encoded, report = compress_sequence(encoder, frames, psnr=70.0, models=models)
+    assert len(calls) == 1 and report["psnr"] >= 70.0 and [layer["model_coded"] for layer in report["layers"]][1:4] == [True] * 3
+
+
 def test_a_model_layer_follows_its_rest_layer_smoothly(handle_edit, sphere):
     """What a decoder's numerics can move the rest layer by moves a model-coded layer by as
     little: its network is the stream's, not retrained (retraining on a rest moved by 1e-6
