@@ -371,7 +371,9 @@ def handle_edit(sphere, encoder):
 
 
 def _model_chunk(data, k):
-    return next(body for kind, body, _ in owv_stream.read_chunks(data) if kind == "MODL" and body[:4] == k.to_bytes(4, "little"))
+    """The payload of layer ``k``'s MODL chunk."""
+    return next(body for kind, body, _ in owv_stream.read_chunks(data)
+                if kind == "MODL" and body[:4] == k.to_bytes(4, "little"))
 
 
 def test_model_coded_layers_are_regenerated_by_the_decoder(handle_edit, encoder, monkeypatch):
@@ -400,7 +402,8 @@ def test_rate_control_trains_each_deformation_once(handle_edit, sphere, monkeypa
     monkeypatch.setattr(model_layers, "trained", lambda *args: calls.append(1) or trained(*args))
     encoder = sequence_encoder(*sphere, len(sphere[0]), size=33)  # its own: the fixture's has trained already
     encoded, report = compress_sequence(encoder, frames, psnr=70.0, models=models)
-    assert len(calls) == 1 and report["psnr"] >= 70.0 and [layer["model_coded"] for layer in report["layers"]][1:4] == [True] * 3
+    assert len(calls) == 1 and report["psnr"] >= 70.0
+    assert [layer["model_coded"] for layer in report["layers"]] == [False, True, True, True, False]
 
 
 def test_a_model_layer_follows_its_rest_layer_smoothly(handle_edit, sphere):
@@ -429,8 +432,11 @@ def test_a_version_8_stream_has_its_model_layers_trained_again_by_the_decoder(ha
     monkeypatch.setattr(deform, "fit_network", lambda *args, **kwargs: trainings.append(1) or fit(*args, **kwargs))
     decoded = sc.decode_sequence(v8)
     assert len(trainings) == 1 and len(v8) < len(encoded.data)  # one deformation, its network not sent
-    # the same training as the encoder's, on the same rest: only the network's float32 rounding differs
-    np.testing.assert_allclose(decoded.frames, encoded.decoded, rtol=0, atol=1e-6)
+    # what version 8 decoders did: train and choose again on the decoded rest layer
+    again = deform.HandleDeformer(decoded.frames[0], decoded.faces, model.handles, np.float32(model.targets),
+                                  roi_radius=1.0, units=5, rotation_iterations=10)
+    np.testing.assert_array_equal(decoded.frames[1:4], [again.layer(float(np.float32(k / 4)))[0] for k in (1, 2, 3)])
+    np.testing.assert_array_equal(decoded.frames[[0, 4]], encoded.decoded[[0, 4]])
 
 
 def test_a_model_layer_with_a_malformed_network_is_refused(handle_edit, sphere):

@@ -90,7 +90,8 @@ def test_a_model_coded_sequence_stream_decodes_as_it_did_without_training(versio
     np.testing.assert_allclose(decoded.frames, expected["frames"], rtol=0, atol=1e-9)
     bodies = [body for kind, body, _ in owv_stream.read_chunks(data) if kind == "MODL"]
     first = model_layers.read(bodies[0], 1, decoded.header.vertices, {}, version)
-    assert len(bodies) == 3 and first.start == "network" and first.network.families == ["mexican_hat"] * 3 + ["beta2"] * 2
+    assert len(bodies) == 3 and first.start == "network"
+    assert first.network.families == ["mexican_hat"] * 3 + ["beta2"] * 2
 
 
 @pytest.mark.parametrize("relabelled, reason", [(5, "integer block of unknown kind 32"),
