@@ -17,14 +17,6 @@ MAX_TRAINING_POINTS = 200  # handles beyond this are farthest-point subsampled f
 DEFAULT_ROI_RADIUS = 0.25  # × bounding-box diagonal, when no region of interest is given
 
 
-def handle_network(V, handles, targets, units=15, families=FAMILIES):
-    """The wavelet network that maps the handles' rest positions ``V[handles]`` (h, 3) to their
-    motions ``targets − V[handles]`` (h, 3), trained on at most MAX_TRAINING_POINTS of them."""
-    rest = V[handles]
-    train = farthest_points(rest, MAX_TRAINING_POINTS) if len(rest) > MAX_TRAINING_POINTS else np.arange(len(rest))
-    return fit_network(rest[train], (targets - rest)[train], units=units, families=families, holdout=0.25)
-
-
 def grow_region(V, F, seeds, radius):
     """Vertices within edge-path distance ``radius`` of any seed (sorted indices)."""
     E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
@@ -74,7 +66,11 @@ class HandleDeformer:
         self.iterations = rotation_iterations
         self.network, self.start, self.start_energies, self._last_layer = None, start or "identity", None, None
         if network is None and units and start is None:
-            network = handle_network(self.V, self.handles, self.targets, units, families)
+            train = (farthest_points(self.V[self.handles], MAX_TRAINING_POINTS)
+                     if len(self.handles) > MAX_TRAINING_POINTS else np.arange(len(self.handles)))
+            displacement = self.targets - self.V[self.handles]
+            network = fit_network(self.V[self.handles][train], displacement[train], units=units, families=families,
+                                  holdout=0.25)
         if network is not None:
             self.network = network
             self.prediction = network(self.V[self.roi])

@@ -213,19 +213,16 @@ def trained(model, rest, faces):
     return replace(model, start=chooser.start, network=network if chooser.start == "network" else None)
 
 
-def _deformer(model, rest, faces, network, start):
-    from .deform import HandleDeformer
-
-    return HandleDeformer(rest, faces, model.handles, np.asarray(model.targets, dtype=np.float32), roi=model.roi,
-                          roi_radius=float(np.float32(model.roi_radius)), units=model.units,
-                          rotation_iterations=model.rotation_iterations, network=network, start=start)
-
-
 def regenerate(model, rest, faces, cache):
     """The layer (n, 3) a model describes, from the decoded ``rest`` layer; ``cache`` (a dict)
     keeps one deformer per deformation so its layers share the setup. A model without a start
     (a version 8 stream's) trains its network and chooses its start here."""
+    from .deform import HandleDeformer
+
     key = model.key()
     if key not in cache:
-        cache[key] = _deformer(model, rest, faces, model.network, model.start)
+        cache[key] = HandleDeformer(rest, faces, model.handles, np.asarray(model.targets, dtype=np.float32),
+                                    roi=model.roi, roi_radius=float(np.float32(model.roi_radius)),
+                                    units=model.units, rotation_iterations=model.rotation_iterations,
+                                    network=model.network, start=model.start)
     return cache[key].layer(float(np.float32(model.t)))[0]
