@@ -62,6 +62,9 @@ PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
 HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
 HANDLE_PATIENCE = 3  # a group's layers stop trying handles after this many trials in a row lost
 KEY_STEP_RATIO = 0.25  # an inter stream's intra layers in quarter steps: every later layer inherits their error
+COEFFICIENT_STEP_RATIO = 0.125  # a predictor coefficient's rounding moves the prediction ≤ 1/16 step RMS per column
+MAX_COEFFICIENT = 2 ** 31 - 1  # quantized coefficients fit an integer block
+_QUANTIZED_COEFFICIENTS = 10  # the first format version whose predictor coefficients are integers, not f32
 SMOOTHING = 4  # neighbour-averaging passes over the predictor's layer differences (0: none, as in version 4)
 MAX_SMOOTHING = 64
 _INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED = 1, 2, 4, 8, 16  # layer flags
@@ -323,33 +326,53 @@ def _least_squares(M, y):
     return basis @ ((basis.T @ np.einsum("ij,i->j", M, y)) / strength[kept]) / scale
 
 
-def _fit_predictor(indices, layers, target, smoother=None):
-    """f32 coefficients (3, p) of the predictor of ``target`` (n, 3) from the reference layers
-    ``indices`` of ``layers`` (smoothed with a ``smoother``), and the prediction (n, 3) they give."""
+def _coefficient_steps(last, differences, step):
+    """Quantizer steps (3, p) of the predictor's coefficients (format version 10) for
+    :func:`_design`'s columns: ``COEFFICIENT_STEP_RATIO · step`` over each column's RMS, so
+    rounding a coefficient moves the prediction by at most half that ratio of a step RMS,
+    whatever its column's scale; 0 for a column too weak to matter (its coefficient is 0)."""
+    rms = np.sqrt(np.array([np.mean(column * column, axis=0) for column in differences + [last]]))
+    r = len(differences)
+    columns = np.ones((3, r + 4))
+    columns[:, :r] = rms[:r].T
+    columns[:, r:r + 3] = rms[r]  # every channel weighs the same xyz of the last layer
+    steps = np.zeros_like(columns)
+    strong = columns > 1e-9 * step
+    steps[strong] = COEFFICIENT_STEP_RATIO * step / columns[strong]
+    return steps
+
+
+def _fit_predictor(indices, layers, target, step, smoother=None):
+    """Integer coefficients (3, p) of the predictor of ``target`` (n, 3) from the reference
+    layers ``indices`` of ``layers`` (smoothed with a ``smoother``) in steps of
+    :func:`_coefficient_steps`, and the prediction (n, 3) they give."""
     last = layers[indices[-1]]
     differences = _differences(indices, layers, smoother)
-    coefficients = np.array([_least_squares(_design(last, differences, c), target[:, c] - last[:, c]).astype(np.float32)
-                             for c in range(3)])
-    return coefficients, _apply_predictor(indices, layers, coefficients, smoother)
+    exact = np.array([_least_squares(_design(last, differences, c), target[:, c] - last[:, c]) for c in range(3)])
+    steps = _coefficient_steps(last, differences, step)
+    quantized = np.zeros(exact.shape)
+    np.divide(exact, steps, out=quantized, where=steps > 0)
+    quantized = np.clip(np.rint(quantized), -MAX_COEFFICIENT, MAX_COEFFICIENT).astype(np.int64)
+    return quantized, _apply_predictor(indices, layers, quantized * steps, smoother)
 
 
-def _best_predictor(indices, decoded, smoother, target):
+def _best_predictor(indices, decoded, smoother, target, step):
     """``(coefficients, prediction, smoothed)``: the predictor on the raw reference layers or,
     when a ``smoother`` is given and it leaves less error, the one on smoothed references.
     Both are needed: smoothing drops quantizer noise, but only raw layers can repeat an
-    earlier pose exactly."""
-    coefficients, prediction = _fit_predictor(indices, decoded, target)
+    earlier pose (within the coefficients' rounding)."""
+    coefficients, prediction = _fit_predictor(indices, decoded, target, step)
     if smoother is None:
         return coefficients, prediction, False
     smoother.keep_only(indices)
-    smooth_coefficients, smooth_prediction = _fit_predictor(indices, decoded, target, smoother)
+    smooth_coefficients, smooth_prediction = _fit_predictor(indices, decoded, target, step, smoother)
     if np.sum((target - smooth_prediction) ** 2) < np.sum((target - prediction) ** 2):
         return smooth_coefficients, smooth_prediction, True
     return coefficients, prediction, False
 
 
 def _apply_predictor(indices, layers, coefficients, smoother=None):
-    """The prediction (n, 3) of f32 ``coefficients`` (3, p) from the reference layers
+    """The prediction (n, 3) of ``coefficients`` (3, p) from the reference layers
     ``indices`` of ``layers``, as :func:`_design`'s columns would give it, without building
     the differences (the decoder's main cost): each term is a layer or a smoothed layer times
     a (3, 3) matrix (a channel-wise broadcast over rows of 3 is 3× slower)."""
@@ -560,11 +583,11 @@ class SequenceEncoder:
             else:
                 smoothed = False
                 if intra:
-                    coefficients = np.zeros((3, 0), np.float32)
+                    coefficients = np.zeros((3, 0), np.int64)
                     prediction = np.broadcast_to(header.centre, target.shape)
                 else:
                     group, *_ = indices = _reference_indices(k, header, models)
-                    coefficients, prediction, smoothed = _best_predictor(indices, decoded, smoother, target)
+                    coefficients, prediction, smoothed = _best_predictor(indices, decoded, smoother, target, step)
                 payload, decoded[k], ratio, saved = self._code_residual(
                     k, intra, coefficients, prediction, target, step, image_ratios, fine=intra and mode == "inter",
                     smoothed=smoothed)
@@ -643,7 +666,8 @@ class SequenceEncoder:
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
                  | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0))
         payload = struct.pack("<IBB", k, flags, coefficients.shape[1])
-        payload += coefficients.astype("<f4").tobytes()
+        if coefficients.size:  # one column's three channels after another
+            payload += _pack_ints(coefficients.T)
         if offsets is not None:
             payload += _pack_ints(offsets.ravel())
         approximation = 0.0
@@ -879,7 +903,7 @@ def decode_sequence(data, progress=None):
         else:
             with np.errstate(over="ignore", invalid="ignore"):  # overflowing layers are refused inside
                 frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother,
-                                          huffman_blocks=version >= 6)
+                                          version)
         if progress:
             progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
@@ -893,8 +917,9 @@ def _read_handles(payload, n):
     return handles
 
 
-def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, huffman_blocks):
-    """Layer ``k`` (n, 3) from its FRAM payload; ``huffman_blocks``: the stream's version has them."""
+def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version):
+    """Layer ``k`` (n, 3) from its FRAM payload in a stream of format ``version``."""
+    huffman_blocks = version >= 6
     r = Reader(payload, f"layer {k}")
     index, flags, p = r.unpack("<IBB")
     if index != k:
@@ -907,13 +932,20 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     refs = [] if intra else _reference_indices(k, header, model_coded)
     if p != (0 if intra else len(refs) + 3 + smoothed):
         raise OwvError(f"layer {k} has {p} predictor coefficients per channel")
-    coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
-    if not np.isfinite(coefficients).all():
-        raise OwvError(f"layer {k} has non-finite predictor coefficients")
     if smoother is not None and not intra:
         smoother.keep_only(refs)
+    used = smoother if smoothed else None
+    if version < _QUANTIZED_COEFFICIENTS:
+        coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
+    elif p:
+        steps = _coefficient_steps(frames[refs[-1]], _differences(refs, frames, used), header.step)
+        coefficients = _unpack_ints(r, 3 * p, huffman_blocks).reshape(p, 3).T * steps
+    else:
+        coefficients = np.zeros((3, 0))
+    if not np.isfinite(coefficients).all():
+        raise OwvError(f"layer {k} has non-finite predictor coefficients")
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
-         else _apply_predictor(refs, frames, coefficients, smoother if smoothed else None))
+         else _apply_predictor(refs, frames, coefficients, used))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
         offsets = _unpack_ints(r, 3 * len(predictor.handles), huffman_blocks).reshape(-1, 3)
         try:

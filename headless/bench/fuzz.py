@@ -102,15 +102,14 @@ def network_stream():
 
 
 def integer_block_kinds(data):
-    """The kind byte of every integer block of a sequence stream's FRAM chunks, in order."""
+    """The kind byte of every integer block of a current-version sequence stream's FRAM chunks, in order."""
     kinds = []
     for kind, payload, _ in owv_stream.read_chunks(data):
         if kind != "FRAM":
             continue
         r = Reader(payload, "FRAM")
         _, flags, p = r.unpack("<IBB")
-        r.take(12 * p)
-        for present, skip in ((flags & _HANDLES, 0), (flags & _IMAGE, 4), (True, 0)):
+        for present, skip in ((p, 0), (flags & _HANDLES, 0), (flags & _IMAGE, 4), (True, 0)):
             if present:
                 r.take(skip)
                 kinds.append(r.unpack("<B")[0])

@@ -1,6 +1,7 @@
 """The sequence codec on a small sphere whose sphere map is itself: hand-checkable properties."""
 
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,8 @@ from addon.core.metrics import bbox_diagonal, sequence_errors
 from addon.core.owv_stream import OwvError
 from addon.core.sequence import check_frames, compress_sequence, sequence_encoder
 from tests.shapes import icosphere
+
+STREAMS = Path(__file__).parent / "streams"  # golden streams (test_stream_compatibility)
 
 
 @pytest.fixture(scope="module")
@@ -111,27 +114,66 @@ def test_prediction_is_its_design_columns_times_the_coefficients(passes):
     target = layers[-1] + 0.3 * (layers[1] - layers[-1]) + 0.01 * rng.normal(size=V.shape)
     smoother = sc._Smoother(F, len(V), passes) if passes else None
     indices = [0, 1, 2, 3]
-    coefficients, prediction = sc._fit_predictor(indices, layers, target, smoother)
-    assert coefficients.shape == (3, 3 + 3 + 1 + bool(passes)) and coefficients.dtype == np.float32
+    quantized, prediction = sc._fit_predictor(indices, layers, target, 1e-3, smoother)
+    assert quantized.shape == (3, 3 + 3 + 1 + bool(passes)) and quantized.dtype == np.int64
     differences = sc._differences(indices, layers, smoother)
+    coefficients = quantized * sc._coefficient_steps(layers[-1], differences, 1e-3)
     for channel in range(3):
         M = sc._design(layers[-1], differences, channel)
-        expected = layers[-1][:, channel] + M @ coefficients[channel].astype(np.float64)
+        expected = layers[-1][:, channel] + M @ coefficients[channel]
         np.testing.assert_allclose(prediction[:, channel], expected, rtol=0, atol=1e-12)
     if not passes:
         assert np.allclose(coefficients[:, 1], 0.3, atol=0.02)  # layer 1's weight, by construction
     np.testing.assert_array_equal(sc._apply_predictor(indices, layers, coefficients, smoother), prediction)
 
 
-def test_repeated_and_still_references_are_predicted_exactly():
+def test_coefficient_steps_by_hand():
+    last = np.array([[3.0, 0.0, 4.0], [-3.0, 0.0, -4.0]])
+    difference = np.array([[1.0, 2.0, 0.0], [-1.0, -2.0, 0.0]])
+    steps = sc._coefficient_steps(last, [difference], 0.1)
+    ratio = sc.COEFFICIENT_STEP_RATIO
+    # columns: the difference's channel (RMS 1, 2, 0: too weak, so coefficient 0), the last
+    # layer's x, y, z (RMS 3, 0, 4) for every channel, and 1
+    np.testing.assert_allclose(steps, ratio * 0.1 / np.array([[1, 3, np.inf, 4, 1], [2, 3, np.inf, 4, 1],
+                                                                [np.inf, 3, np.inf, 4, 1]]), rtol=1e-15)
+
+
+def test_rounding_the_coefficients_moves_the_prediction_by_less_than_their_share_of_a_step():
+    rng = np.random.default_rng(5)
+    layers = [rng.normal(size=(500, 3)) for _ in range(5)]
+    target = layers[-1] + 0.37 * (layers[0] - layers[-1]) - 1.3 * (layers[2] - layers[-1])
+    for step in (1e-2, 1e-4):
+        quantized, prediction = sc._fit_predictor([0, 1, 2, 3, 4], layers, target, step)
+        columns = quantized.shape[1]
+        rms = np.sqrt(np.mean((prediction - target) ** 2, axis=0))
+        assert (rms <= columns * sc.COEFFICIENT_STEP_RATIO / 2 * step).all()
+        assert (rms > 0).any()  # the weights are not multiples of the steps
+
+
+def test_quantized_coefficients_do_not_depend_on_the_scale():
+    """The steps follow each column's RMS: the same motion at 1000 times the size and step
+    gives the same integers."""
+    rng = np.random.default_rng(6)
+    layers = [rng.normal(size=(300, 3)) for _ in range(4)]
+    target = layers[-1] + 0.5 * (layers[1] - layers[-1]) + 0.01 * rng.normal(size=(300, 3))
+    small, _ = sc._fit_predictor([0, 1, 2, 3], layers, target, 1e-3)
+    large, _ = sc._fit_predictor([0, 1, 2, 3], [1000 * layer for layer in layers], 1000 * target, 1.0)
+    assert np.abs(small).max() > 100
+    np.testing.assert_array_equal(small, large)
+
+
+def test_repeated_and_still_references_are_predicted_within_the_coefficients_rounding():
     """Still layers make the predictor's columns repeat or vanish; the fit must not blow up."""
     rng = np.random.default_rng(4)
     rest, moved = rng.normal(size=(80, 3)), rng.normal(size=(80, 3))
     layers = [rest, moved, moved, rest]  # one zero column, two equal ones
-    coefficients, prediction = sc._fit_predictor([0, 1, 2, 3], layers, moved)
-    assert np.isfinite(coefficients).all() and np.abs(prediction - moved).max() < 1e-6
-    coefficients, prediction = sc._fit_predictor([0, 3], layers, rest)
-    assert np.abs(prediction - rest).max() < 1e-6
+    step = 1e-3
+    bound = 6 * sc.COEFFICIENT_STEP_RATIO / 2 * step  # 6 columns
+    coefficients, prediction = sc._fit_predictor([0, 1, 2, 3], layers, moved, step)
+    assert np.sqrt(np.mean((prediction - moved) ** 2)) < bound
+    coefficients, prediction = sc._fit_predictor([0, 3], layers, rest, step)
+    np.testing.assert_array_equal(coefficients, 0)  # rest is the last reference: nothing to add
+    assert np.abs(prediction - rest).max() < 1e-12
 
 
 def test_dead_zone_by_hand():
@@ -419,24 +461,25 @@ def test_a_model_layer_follows_its_rest_layer_smoothly(handle_edit, sphere):
     assert np.abs(layer - encoded.decoded[1]).max() < 1e-5
 
 
-def test_a_version_8_stream_has_its_model_layers_trained_again_by_the_decoder(handle_edit, sphere, monkeypatch):
+def test_a_version_8_stream_has_its_model_layers_trained_again_by_the_decoder(monkeypatch):
     from addon.core import deform, model_layers
 
-    _, _, encoded = handle_edit
-    model = model_layers.read(_model_chunk(encoded.data, 1), 1, len(sphere[0]), {})
-    v8 = _rebuilt(encoded.data, lambda kind, body: (kind, model_layers.payload(1, model, version=8)
-                                                    if body == _model_chunk(encoded.data, 1) else body))
+    golden = (STREAMS / "bent_caps_33_v9.owv").read_bytes()  # :func:`bent_caps`; its FRAM chunks are version 8's
+    sent = sc.decode_sequence(golden)
+    model = model_layers.read(_model_chunk(golden, 1), 1, sent.header.vertices, {}, 9)
+    v8 = _rebuilt(golden, lambda kind, body: (kind, model_layers.payload(1, model, version=8)
+                                              if body == _model_chunk(golden, 1) else body))
     v8 = v8[:4] + (8).to_bytes(2, "little") + v8[6:]
     trainings = []
     fit = deform.fit_network
     monkeypatch.setattr(deform, "fit_network", lambda *args, **kwargs: trainings.append(1) or fit(*args, **kwargs))
     decoded = sc.decode_sequence(v8)
-    assert len(trainings) == 1 and len(v8) < len(encoded.data)  # one deformation, its network not sent
+    assert len(trainings) == 1 and len(v8) < len(golden)  # one deformation, its network not sent
     # what version 8 decoders did: train and choose again on the decoded rest layer
     again = deform.HandleDeformer(decoded.frames[0], decoded.faces, model.handles, np.float32(model.targets),
                                   roi_radius=1.0, units=5, rotation_iterations=10)
     np.testing.assert_array_equal(decoded.frames[1:4], [again.layer(float(np.float32(k / 4)))[0] for k in (1, 2, 3)])
-    np.testing.assert_array_equal(decoded.frames[[0, 4]], encoded.decoded[[0, 4]])
+    np.testing.assert_array_equal(decoded.frames[[0, 4]], sent.frames[[0, 4]])
 
 
 def test_a_model_layer_with_a_malformed_network_is_refused(handle_edit, sphere):
