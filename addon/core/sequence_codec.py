@@ -61,9 +61,11 @@ MIN_HANDLES, MAX_HANDLES = 16, 4096
 PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
 HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
 HANDLE_PATIENCE = 3  # a group's layers stop trying handles after this many trials in a row lost
+HANDLE_GROUP_BYTES_PER_VERTEX = 0.1  # what a group's first handle layer must save more (the decoder's factorization)
 KEY_STEP_RATIO = 0.25  # an inter stream's intra layers in quarter steps: every later layer inherits their error
 COEFFICIENT_STEP_RATIO = 0.125  # a predictor coefficient's rounding moves the prediction ≤ 1/16 step RMS per column
 MAX_COEFFICIENT = 2 ** 31 - 1  # quantized coefficients fit an integer block
+STEP_SAMPLE = 1024  # vertices (about) whose RMS sets the coefficient steps
 _QUANTIZED_COEFFICIENTS = 10  # the first format version whose predictor coefficients are integers, not f32
 SMOOTHING = 4  # neighbour-averaging passes over the predictor's layer differences (0: none, as in version 4)
 MAX_SMOOTHING = 64
@@ -326,13 +328,21 @@ def _least_squares(M, y):
     return basis @ ((basis.T @ np.einsum("ij,i->j", M, y)) / strength[kept]) / scale
 
 
-def _coefficient_steps(last, differences, step):
-    """Quantizer steps (3, p) of the predictor's coefficients (format version 10) for
-    :func:`_design`'s columns: ``COEFFICIENT_STEP_RATIO · step`` over each column's RMS, so
+def _coefficient_steps(indices, layers, step, smoother=None):
+    """Quantizer steps (3, p) of the coefficients (format version 10) of the predictor from the
+    reference layers ``indices`` of ``layers`` (smoothed with a ``smoother``), one per
+    :func:`_design` column: ``COEFFICIENT_STEP_RATIO · step`` over the column's RMS, so
     rounding a coefficient moves the prediction by at most half that ratio of a step RMS,
-    whatever its column's scale; 0 for a column too weak to matter (its coefficient is 0)."""
-    rms = np.sqrt(np.array([np.mean(column * column, axis=0) for column in differences + [last]]))
-    r = len(differences)
+    whatever its column's scale; 0 for a column too weak to matter (its coefficient is 0).
+    The RMS is taken over every ``⌈n / STEP_SAMPLE⌉``-th vertex: the decoder pays for it on
+    every layer (armadillo, every vertex: 3.4 ms a layer, its decode 213 → 129 layers/s)."""
+    rows = slice(None, None, -(-len(layers[indices[-1]]) // STEP_SAMPLE))
+    sampled = np.stack([layers[j][rows] for j in indices])  # by position in ``indices``
+    smoothed = None if smoother is None else np.stack([smoother(j, layers[j])[rows] for j in indices])
+    positions = range(len(indices))
+    arrays = np.stack(_differences(positions, sampled, smoother and (lambda i, _: smoothed[i])) + [sampled[-1]])
+    rms = np.sqrt(np.einsum("kij,kij->kj", arrays, arrays) / sampled.shape[1])
+    r = len(arrays) - 1
     columns = np.ones((3, r + 4))
     columns[:, :r] = rms[:r].T
     columns[:, r:r + 3] = rms[r]  # every channel weighs the same xyz of the last layer
@@ -349,7 +359,7 @@ def _fit_predictor(indices, layers, target, step, smoother=None):
     last = layers[indices[-1]]
     differences = _differences(indices, layers, smoother)
     exact = np.array([_least_squares(_design(last, differences, c), target[:, c] - last[:, c]) for c in range(3)])
-    steps = _coefficient_steps(last, differences, step)
+    steps = _coefficient_steps(indices, layers, step, smoother)
     quantized = np.zeros(exact.shape)
     np.divide(exact, steps, out=quantized, where=steps > 0)
     quantized = np.clip(np.rint(quantized), -MAX_COEFFICIENT, MAX_COEFFICIENT).astype(np.int64)
@@ -526,9 +536,12 @@ class SequenceEncoder:
 
         ``handle_fraction``: handles per vertex offered to inter layers that a linear prediction
         misses by more than a quarter step (0: never); a layer uses them only when that is cheaper,
-        and a group stops offering them after ``HANDLE_PATIENCE`` layers in a row did not (an
-        elastic motion, which edits of the group's rest layer do not follow: the cow's encode
-        3.2× the time without handles for 1 % fewer bytes otherwise).
+        the group's first by ``HANDLE_GROUP_BYTES_PER_VERTEX`` bytes a vertex (its decoder then
+        factorizes the group's editing system: 0.25 s on the armadillo, its 20 layers' decoding
+        0.11 → 0.36 s, for 1.2 % fewer bytes), and a group stops offering them after
+        ``HANDLE_PATIENCE`` layers in a row did not (an elastic motion, which edits of the group's
+        rest layer do not follow: the cow's encode 3.2× the time without handles for 1 % fewer
+        bytes otherwise).
 
         ``models``: {layer: model_layers.DeformModel} for layers stored as the handle edit that
         made them (their rows of ``frames`` are only used to measure them). ``progress(fraction,
@@ -603,7 +616,9 @@ class SequenceEncoder:
                     except (ValueError, RuntimeError):  # collapsed triangles in the group's rest layer
                         uneditable.add(group)
                     else:
-                        won = len(trial[0]) < len(payload)
+                        # the group's first handle layer costs the decoder a factorization
+                        price = 0 if group in edited else HANDLE_GROUP_BYTES_PER_VERTEX * n
+                        won = len(trial[0]) + price < len(payload)
                         losing[group] = 0 if won else losing.get(group, 0) + 1
                         if won:
                             payload, decoded[k], ratio, saved = trial
@@ -938,7 +953,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     if version < _QUANTIZED_COEFFICIENTS:
         coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
     elif p:
-        steps = _coefficient_steps(frames[refs[-1]], _differences(refs, frames, used), header.step)
+        steps = _coefficient_steps(refs, frames, header.step, used)
         coefficients = _unpack_ints(r, 3 * p, huffman_blocks).reshape(p, 3).T * steps
     else:
         coefficients = np.zeros((3, 0))

@@ -117,7 +117,7 @@ def test_prediction_is_its_design_columns_times_the_coefficients(passes):
     quantized, prediction = sc._fit_predictor(indices, layers, target, 1e-3, smoother)
     assert quantized.shape == (3, 3 + 3 + 1 + bool(passes)) and quantized.dtype == np.int64
     differences = sc._differences(indices, layers, smoother)
-    coefficients = quantized * sc._coefficient_steps(layers[-1], differences, 1e-3)
+    coefficients = quantized * sc._coefficient_steps(indices, layers, 1e-3, smoother)
     for channel in range(3):
         M = sc._design(layers[-1], differences, channel)
         expected = layers[-1][:, channel] + M @ coefficients[channel]
@@ -130,7 +130,7 @@ def test_prediction_is_its_design_columns_times_the_coefficients(passes):
 def test_coefficient_steps_by_hand():
     last = np.array([[3.0, 0.0, 4.0], [-3.0, 0.0, -4.0]])
     difference = np.array([[1.0, 2.0, 0.0], [-1.0, -2.0, 0.0]])
-    steps = sc._coefficient_steps(last, [difference], 0.1)
+    steps = sc._coefficient_steps([0, 1], [last + difference, last], 0.1)
     ratio = sc.COEFFICIENT_STEP_RATIO
     # columns: the difference's channel (RMS 1, 2, 0: too weak, so coefficient 0), the last
     # layer's x, y, z (RMS 3, 0, 4) for every channel, and 1
@@ -645,6 +645,20 @@ def test_bending_poses_are_predicted_from_handles(bending, encoder):
     assert np.abs(decoded - bending).max() <= sc.DEAD_ZONE * step + 1e-12
     for layer in with_handles.layers:  # every prefix ending at a layer still decodes
         assert len(sc.decode_sequence(with_handles.data[:layer.end]).frames) == layer.index + 1
+
+
+def test_a_group_starts_handle_prediction_only_where_it_pays_for_the_decoders_factorization(bending, encoder,
+                                                                                           monkeypatch):
+    step, n = 1e-3, bending.shape[1]
+    linear, _ = encoder._encode(bending, step, handle_fraction=0.0)  # the layers' own choices of image layers
+    monkeypatch.setattr(sc, "HANDLE_GROUP_BYTES_PER_VERTEX", 0.0)
+    free, _ = encoder._encode(bending, step)
+    first = next(layer.index for layer in free.layers if layer.handle_predicted)
+    saved = linear.layers[first].bytes - free.layers[first].bytes
+    assert saved > 0
+    for price, taken in ((saved + 0.5, False), (saved - 0.5, True)):
+        monkeypatch.setattr(sc, "HANDLE_GROUP_BYTES_PER_VERTEX", price / n)
+        assert encoder._encode(bending, step)[0].layers[first].handle_predicted == taken
 
 
 def test_a_group_stops_trying_handles_after_losing_in_a_row(sphere, encoder, monkeypatch):
