@@ -61,7 +61,7 @@ MIN_HANDLES, MAX_HANDLES = 16, 4096
 PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
 HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
 HANDLE_PATIENCE = 3  # a group's layers stop trying handles after this many trials in a row lost
-HANDLE_GROUP_BYTES_PER_VERTEX = 0.1  # what a group's first handle layer must save more (the decoder's factorization)
+HANDLE_GROUP_BYTES_PER_VERTEX = 0.1  # what a group's handle trials must save before it starts (the decoder's factorization)
 KEY_STEP_RATIO = 0.25  # an inter stream's intra layers in quarter steps: every later layer inherits their error
 COEFFICIENT_STEP_RATIO = 0.125  # a predictor coefficient's rounding moves the prediction ≤ 1/16 step RMS per column
 MAX_COEFFICIENT = 2 ** 31 - 1  # quantized coefficients fit an integer block
@@ -536,9 +536,9 @@ class SequenceEncoder:
 
         ``handle_fraction``: handles per vertex offered to inter layers that a linear prediction
         misses by more than a quarter step (0: never); a layer uses them only when that is cheaper,
-        the group's first by ``HANDLE_GROUP_BYTES_PER_VERTEX`` bytes a vertex (its decoder then
-        factorizes the group's editing system: 0.25 s on the armadillo, its 20 layers' decoding
-        0.11 → 0.36 s, for 1.2 % fewer bytes), and a group stops offering them after
+        and a group only once its trials have saved ``HANDLE_GROUP_BYTES_PER_VERTEX`` bytes a
+        vertex (its decoder then factorizes the group's editing system: 0.25 s on the armadillo,
+        its 20 layers' decoding 0.11 → 0.36 s, for 1.2 % fewer bytes), and a group stops offering them after
         ``HANDLE_PATIENCE`` layers in a row did not (an elastic motion, which edits of the group's
         rest layer do not follow: the cow's encode 3.2× the time without handles for 1 % fewer
         bytes otherwise).
@@ -574,6 +574,7 @@ class SequenceEncoder:
         predictor = _HandlePredictor(handles, self.faces) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         losing = {}  # group → its handle trials lost in a row
+        unpaid = {}  # group not yet edited → what its trials saved, towards the decoder's factorization
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
         saved_bits = 0.0
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
@@ -616,11 +617,13 @@ class SequenceEncoder:
                     except (ValueError, RuntimeError):  # collapsed triangles in the group's rest layer
                         uneditable.add(group)
                     else:
-                        # the group's first handle layer costs the decoder a factorization
-                        price = 0 if group in edited else HANDLE_GROUP_BYTES_PER_VERTEX * n
-                        won = len(trial[0]) + price < len(payload)
-                        losing[group] = 0 if won else losing.get(group, 0) + 1
-                        if won:
+                        # a group's handle layers start once its trials have saved what the
+                        # decoder's factorization for them is worth
+                        saving = len(payload) - len(trial[0])
+                        losing[group] = 0 if saving > 0 else losing.get(group, 0) + 1
+                        if group not in edited and saving > 0:
+                            unpaid[group] = unpaid.get(group, 0) + saving
+                        if saving > 0 and (group in edited or unpaid[group] > HANDLE_GROUP_BYTES_PER_VERTEX * n):
                             payload, decoded[k], ratio, saved = trial
                             edited.append(group)
                 saved_bits += saved

@@ -191,6 +191,4 @@ def test_cactus_poses_are_handle_predicted_unless_turned_off(scene, data, tmp_pa
         assert any(predicted) == (percent > 0) and (report["handle_bytes"] > 0) == (percent > 0)
         with open(path, "rb") as handle:
             assert decode_sequence(handle.read()).frames.shape == (4, len(obj.data.vertices), 3)
-    # 0.81; 0.72 without the price a group's first handle layer pays for the decoder's
-    # factorization (layer 1 saves only 365 of the 526 bytes, so layer 2 starts the group)
-    assert sizes[1.0] < 0.85 * sizes[0.0]
+    assert sizes[1.0] < 0.8 * sizes[0.0]

@@ -647,18 +647,23 @@ def test_bending_poses_are_predicted_from_handles(bending, encoder):
         assert len(sc.decode_sequence(with_handles.data[:layer.end]).frames) == layer.index + 1
 
 
-def test_a_group_starts_handle_prediction_only_where_it_pays_for_the_decoders_factorization(bending, encoder,
+def test_a_group_starts_handle_prediction_once_its_trials_pay_for_the_decoders_factorization(bending, encoder,
                                                                                            monkeypatch):
     step, n = 1e-3, bending.shape[1]
     linear, _ = encoder._encode(bending, step, handle_fraction=0.0)  # the layers' own choices of image layers
     monkeypatch.setattr(sc, "HANDLE_GROUP_BYTES_PER_VERTEX", 0.0)
     free, _ = encoder._encode(bending, step)
     first = next(layer.index for layer in free.layers if layer.handle_predicted)
-    saved = linear.layers[first].bytes - free.layers[first].bytes
+    saved = linear.layers[first].bytes - free.layers[first].bytes  # 673 bytes, then 536 by the next trial
     assert saved > 0
-    for price, taken in ((saved + 0.5, False), (saved - 0.5, True)):
-        monkeypatch.setattr(sc, "HANDLE_GROUP_BYTES_PER_VERTEX", price / n)
-        assert encoder._encode(bending, step)[0].layers[first].handle_predicted == taken
+    monkeypatch.setattr(sc, "HANDLE_GROUP_BYTES_PER_VERTEX", (saved - 0.5) / n)
+    assert encoder._encode(bending, step)[0].layers[first].handle_predicted
+    monkeypatch.setattr(sc, "HANDLE_GROUP_BYTES_PER_VERTEX", (saved + 0.5) / n)
+    layers = encoder._encode(bending, step)[0].layers
+    assert not layers[first].handle_predicted and layers[first].bytes == linear.layers[first].bytes
+    assert layers[first + 1].handle_predicted  # the two trials' savings together pay
+    monkeypatch.setattr(sc, "HANDLE_GROUP_BYTES_PER_VERTEX", 1e9)
+    assert encoder._encode(bending, step)[0].data == linear.data
 
 
 def test_a_group_stops_trying_handles_after_losing_in_a_row(sphere, encoder, monkeypatch):
