@@ -64,15 +64,15 @@ class HandleDeformer:
         self.fixed = np.setdiff1d(np.arange(n), self.roi)
         self.editor = LaplacianEditor(self.V, F, np.concatenate([self.handles, self.fixed]))
         self.iterations = rotation_iterations
-        self.network, self.start, self.start_energies, self._last_layer = None, start or "identity", None, None
+        self.start, self.start_energies, self._last_layer = start or "identity", None, None
         if network is None and units and start is None:
             train = (farthest_points(self.V[self.handles], MAX_TRAINING_POINTS)
                      if len(self.handles) > MAX_TRAINING_POINTS else np.arange(len(self.handles)))
             displacement = self.targets - self.V[self.handles]
             network = fit_network(self.V[self.handles][train], displacement[train], units=units, families=families,
                                   holdout=0.25)
+        self.network = network
         if network is not None:
-            self.network = network
             self.prediction = network(self.V[self.roi])
         if start is None and network is not None:
             # Keep the network's start only where it leads to a lower editing energy than the

@@ -332,10 +332,11 @@ def _coefficient_steps(indices, layers, step, smoother=None):
     """Quantizer steps (3, p) of the coefficients (format version 10) of the predictor from the
     reference layers ``indices`` of ``layers`` (smoothed with a ``smoother``), one per
     :func:`_design` column: ``COEFFICIENT_STEP_RATIO · step`` over the column's RMS, so
-    rounding a coefficient moves the prediction by at most half that ratio of a step RMS,
-    whatever its column's scale; 0 for a column too weak to matter (its coefficient is 0).
-    The RMS is taken over every ``⌈n / STEP_SAMPLE⌉``-th vertex: the decoder pays for it on
-    every layer (armadillo, every vertex: 3.4 ms a layer, its decode 213 → 129 layers/s)."""
+    rounding a coefficient moves the prediction by about half that ratio of a step RMS at
+    most, whatever its column's scale; 0 for a column too weak to matter (its coefficient is
+    0). The RMS is taken over every ``⌈n / STEP_SAMPLE⌉``-th vertex (hence "about"): the
+    decoder pays for it on every layer (armadillo, every vertex: 3.4 ms a layer, its decode
+    206 → 129 layers/s)."""
     rows = slice(None, None, -(-len(layers[indices[-1]]) // STEP_SAMPLE))
     sampled = np.stack([layers[j][rows] for j in indices])  # by position in ``indices``
     smoothed = None if smoother is None else np.stack([smoother(j, layers[j])[rows] for j in indices])
@@ -574,7 +575,7 @@ class SequenceEncoder:
         predictor = _HandlePredictor(handles, self.faces) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         losing = {}  # group → its handle trials lost in a row
-        unpaid = {}  # group not yet edited → what its trials saved, towards the decoder's factorization
+        unpaid = {}  # group → what its trials saved, towards the decoder's factorization
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
         saved_bits = 0.0
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
@@ -620,12 +621,14 @@ class SequenceEncoder:
                         # a group's handle layers start once its trials have saved what the
                         # decoder's factorization for them is worth
                         saving = len(payload) - len(trial[0])
-                        losing[group] = 0 if saving > 0 else losing.get(group, 0) + 1
-                        if group not in edited and saving > 0:
+                        if saving <= 0:
+                            losing[group] = losing.get(group, 0) + 1
+                        else:
+                            losing[group] = 0
                             unpaid[group] = unpaid.get(group, 0) + saving
-                        if saving > 0 and (group in edited or unpaid[group] > HANDLE_GROUP_BYTES_PER_VERTEX * n):
-                            payload, decoded[k], ratio, saved = trial
-                            edited.append(group)
+                            if group in edited or unpaid[group] > HANDLE_GROUP_BYTES_PER_VERTEX * n:
+                                payload, decoded[k], ratio, saved = trial
+                                edited.append(group)
                 saved_bits += saved
                 data += owv_stream.chunk("FRAM", payload)
                 infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data),
