@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from headless.bench.shapes import icosahedron
+from headless.bench.shapes import icosahedron, icosphere, split_four  # noqa: F401 (re-exported)
 
 
 def tetrahedron():
@@ -14,30 +14,6 @@ def tetrahedron():
 def octahedron():
     V = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
     F = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
-    return V, F
-
-
-def icosphere(subdivisions=2):
-    """Unit icosphere, outward counter-clockwise triangles."""
-    V, F = icosahedron()
-    V /= np.linalg.norm(V, axis=1, keepdims=True)
-    for _ in range(subdivisions):
-        n = len(V)
-        V, F = split_four(V, F)
-        V[n:] /= np.linalg.norm(V[n:], axis=1, keepdims=True)
-    return V, F
-
-
-def split_four(V, F):
-    """Each triangle split in four at its edge midpoints: ``V`` followed by the midpoints, and
-    the new faces, oriented as the old."""
-    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    unique, inverse = np.unique(edges, axis=0, return_inverse=True)
-    m = len(F)
-    a, b, c = (len(V) + inverse.reshape(3, m)).reshape(3, m)
-    V = np.vstack([V, V[unique].mean(axis=1)])
-    F = np.concatenate([np.stack([F[:, 0], a, c], 1), np.stack([F[:, 1], b, a], 1),
-                        np.stack([F[:, 2], c, b], 1), np.stack([a, b, c], 1)])
     return V, F
 
 

@@ -16,7 +16,7 @@ from addon.core.owv_stream import OwvError, Reader
 from addon.core.sequence import sequence_encoder
 from addon.core.sequence_codec import _HANDLES, _IMAGE, decode_sequence
 
-from .shapes import icosahedron
+from .shapes import icosahedron, icosphere
 
 NAME = "fuzz"
 DESCRIPTION = ("decoder robustness: mutated mesh and sequence streams (truncation, bit flips, resealed edits, "
@@ -45,30 +45,10 @@ def sequence_stream():
     return sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-3, key_interval=3, models=models).data
 
 
-def _subdivided(V, F):
-    """Each triangle split in four at its edge midpoints, pushed back onto the unit sphere."""
-    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    edges, midpoint = np.unique(E, axis=0, return_inverse=True)
-    mid = len(V) + midpoint.reshape(3, -1).T  # (m, 3): midpoints of edges 01, 12, 20
-    V = np.concatenate([V, 0.5 * (V[edges[:, 0]] + V[edges[:, 1]])])
-    a, b, c = F.T
-    ab, bc, ca = mid.T
-    F = np.concatenate([np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
-    return V / np.linalg.norm(V, axis=1, keepdims=True), F
-
-
-def _sphere():
-    """The icosahedron subdivided three times: a unit sphere of 642 vertices, (V, F)."""
-    _, F, S = _ellipsoid()
-    for _ in range(3):
-        S, F = _subdivided(S, F)
-    return S, F
-
-
 def bending_stream():
     """Five layers of a 642-vertex sphere whose top cap turns back and forth (a variational
     edit): its inter layers are handle-predicted (the stream has an ``HNDL`` chunk)."""
-    S, F = _sphere()
+    S, F = icosphere(3)  # a unit sphere of 642 vertices
     top, bottom = np.argsort(S[:, 2])[-20:], np.argsort(S[:, 2])[:20]
     editor = LaplacianEditor(S, F, np.concatenate([top, bottom]))
     frames = [S]
@@ -82,7 +62,7 @@ def bending_stream():
 def triples_stream():
     """Four layers of the 642-vertex sphere squashed and twisted a little more each time, at a
     step whose residuals are mostly −1, 0, 1: its layers hold Huffman-coded triples."""
-    S, F = _sphere()
+    S, F = icosphere(3)  # a unit sphere of 642 vertices
     frames = []
     for k in range(4):
         angle = 0.2 * k * S[:, 2]
@@ -94,7 +74,7 @@ def triples_stream():
 def network_stream():
     """Four layers of the 642-vertex sphere, layers 1–3 model-coded as one handle edit that
     bends its caps sideways: the first ``MODL`` chunk carries a trained wavelet network."""
-    S, F = _sphere()
+    S, F = icosphere(3)  # a unit sphere of 642 vertices
     handles = np.concatenate([np.argsort(S[:, 2])[-15:], np.argsort(S[:, 2])[:15]])
     targets = S[handles] + 0.3 * S[handles, 2:] ** 2 * [1.0, 0.0, 0.0]
     models = {k: DeformModel(0, k / 3, handles, targets, None, 1.0, 5, 3) for k in (1, 2, 3)}
