@@ -53,7 +53,8 @@ def frame_files(folder):
 
 
 def load_folder(folder):
-    """Import the first frame as the object and every later one as a shape key ``Frame k``."""
+    """Import the first frame as the object, named after the folder (what a refusal names),
+    and every later one as a shape key ``Frame k``."""
     import numpy as np
 
     import bpy
@@ -61,6 +62,7 @@ def load_folder(folder):
 
     paths = frame_files(folder)
     obj = scene.single_mesh(scene.load_meshes(paths[0]), paths[0], FRAME_ROLE)
+    obj.name = os.path.basename(os.path.normpath(folder))
     V0, F0 = mesh_bridge.mesh_arrays(obj)
     for k, path in enumerate(paths[1:], start=1):
         imported = scene.import_mesh_file(path)
