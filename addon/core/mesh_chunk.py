@@ -24,13 +24,15 @@ import struct
 import numpy as np
 from scipy.sparse.csgraph import reverse_cuthill_mckee, shortest_path
 
-from . import edgebreaker, varint
+from . import edgebreaker, permutation, varint
 from .owv_stream import VERSION, OwvError, Reader
 from .topology import vertex_adjacency
 
 UV_BITS = 12  # single-mesh streams: 1/16 pixel at 257², where the encoder measures at the exact positions
 SUBPIXEL_BITS = 2  # sequence streams: a quarter pixel, the image side's bits + 2 (see uv_bits_for)
-_IDENTITY, _TRAVERSAL, _EDGEBREAKER = 0, 1, 2  # vertex order kinds (Edgebreaker: version 7)
+# vertex order kinds: Edgebreaker from version 7; 3 (version 11) is its walk with the order as a Lehmer number
+_IDENTITY, _TRAVERSAL, _EDGEBREAKER, _LEHMER_WALK = 0, 1, 2, 3
+_LEHMER_VERSION = 11
 # A walk decodes one Python step per triangle (about 1.2 µs): up to 2^19 vertices that is at most
 # about 1.2 s, and larger meshes use the vectorized fan coder, so no small stream can ask for more.
 MAX_WALKED_VERTICES = 1 << 19
@@ -187,7 +189,11 @@ def _edgebreaker(F, n):
     faces = order[edgebreaker.decode_connectivity(symbols, n)]
     if not np.array_equal(canonical_faces(faces), canonical_faces(F)):
         return None
-    return order, struct.pack("<B", _EDGEBREAKER) + _walk(order) + _pack(symbols)
+    differences = struct.pack("<B", _EDGEBREAKER) + _walk(order)
+    if n <= permutation.MAX_VALUES:  # a random file order: its Lehmer number is the least any coder needs
+        lehmer = permutation.pack(order)
+        differences = min(differences, struct.pack("<BI", _LEHMER_WALK, len(lehmer)) + lehmer, key=len)
+    return order, differences + _pack(symbols)
 
 
 def _positions(order, F, q):
@@ -279,9 +285,14 @@ def decode_mesh(payload, vertices, version=VERSION, positions_optional=False):
         order = np.cumsum(_unpack(r, n))
         if n and (order.min() < 0 or order.max() >= n or np.bincount(order, minlength=n).max() != 1):
             raise OwvError("mesh chunk's vertex traversal is not a permutation")
+    elif kind == _LEHMER_WALK and version >= _LEHMER_VERSION:
+        try:
+            order = permutation.unpack(r.blob(), n)
+        except ValueError as error:
+            raise OwvError(f"mesh chunk's vertex order: {error}") from None
     else:
         raise OwvError(f"mesh chunk has an unknown vertex order kind {kind} (for a version {version} stream)")
-    faces = _walked_faces(r, n, m) if kind == _EDGEBREAKER else _fan_faces(r, n, m)
+    faces = _walked_faces(r, n, m) if kind in (_EDGEBREAKER, _LEHMER_WALK) else _fan_faces(r, n, m)
     F = order[faces]
     (positions,) = r.unpack("<B")
     q = np.empty((n, 2), dtype=np.int64)

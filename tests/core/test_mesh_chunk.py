@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from addon.core import mesh_chunk
+from addon.core import edgebreaker, mesh_chunk, permutation
 from addon.core.mesh_chunk import NO_POSITIONS, canonical_faces, decode_mesh, encode_mesh, encode_mesh_parts
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError
@@ -70,18 +70,49 @@ def test_scrambled_order_uses_the_traversal_and_costs_less_than_raw_indices(fans
     assert len(payload) < 0.6 * (F.size * 4 + UV.size * 2)
 
 
+@pytest.fixture
+def differences_only(monkeypatch):
+    """Walk orders as index differences, as for a mesh too large for a Lehmer number."""
+    monkeypatch.setattr(permutation, "MAX_VALUES", 0)
+
+
 @pytest.mark.parametrize("shuffle", [False, True])
 def test_a_closed_mesh_is_walked_and_its_connectivity_costs_a_fraction_of_the_fans(shuffle):
     F, UV = mesh(shuffle)
     payload = encode_mesh(F, UV)
-    assert payload[9] == 2  # Edgebreaker kind
+    assert payload[9] in (2, 3)  # Edgebreaker kinds
     n = len(UV)
     fans = min(len(mesh_chunk._connectivity(mesh_chunk._IDENTITY, np.arange(n), F)),
                len(mesh_chunk._connectivity(mesh_chunk._TRAVERSAL, mesh_chunk._traversal(n, F), F)))
-    order, walked = mesh_chunk._edgebreaker(F, n)
-    assert len(walked) - len(mesh_chunk._walk(order)) < 0.25 * fans  # the symbols alone
+    symbols, _ = edgebreaker.encode_connectivity(F, n)
+    assert len(mesh_chunk._pack(symbols)) < 0.25 * fans
     F_out, _ = decode_mesh(payload, n)
     np.testing.assert_array_equal(canonical_faces(F_out), canonical_faces(F))
+
+
+def test_a_scrambled_walk_order_is_sent_as_its_lehmer_number_and_a_coherent_one_as_differences():
+    F, UV = mesh(True)
+    n = len(UV)
+    order, _ = mesh_chunk._edgebreaker(F, n)
+    scrambled = encode_mesh(F, UV)
+    assert scrambled[9] == 3 and len(permutation.pack(order)) < len(mesh_chunk._walk(order))
+    # renumbered in walk order, the differences are all 1
+    rank = np.empty(n, dtype=np.int64)
+    rank[order] = np.arange(n)
+    walked = np.empty_like(UV)
+    walked[rank] = UV
+    coherent = encode_mesh(rank[F], walked)
+    assert coherent[9] == 2 and len(coherent) < len(scrambled) - len(permutation.pack(order)) // 2
+    for payload, faces, uv in ((scrambled, F, UV), (coherent, rank[F], walked)):
+        F_out, UV_out = decode_mesh(payload, n)
+        np.testing.assert_array_equal(canonical_faces(F_out), canonical_faces(faces))
+        assert np.abs(UV_out - uv).max() <= 1.0 / (2 ** mesh_chunk.UV_BITS - 1) + 1e-12
+    with pytest.raises(OwvError, match="unknown vertex order kind 3 .for a version 10 stream"):
+        decode_mesh(scrambled, n, version=10)
+    forged = bytearray(scrambled)
+    forged[10:14] = (len(permutation.pack(order)) - 1).to_bytes(4, "little")
+    with pytest.raises(OwvError, match="vertex order: a permutation of 642 values takes"):
+        decode_mesh(bytes(forged), n)
 
 
 def test_an_open_mesh_keeps_the_fan_coder():
@@ -89,7 +120,7 @@ def test_an_open_mesh_keeps_the_fan_coder():
     assert encode_mesh(F[1:], UV)[9] in (0, 1)
 
 
-def test_a_version_6_reader_refuses_a_walked_mesh():
+def test_a_version_6_reader_refuses_a_walked_mesh(differences_only):
     F, UV = mesh(False)
     payload = encode_mesh(F, UV)
     with pytest.raises(OwvError, match="unknown vertex order kind 2 .for a version 6 stream"):
@@ -216,7 +247,7 @@ def test_a_face_continuing_a_fan_it_does_not_share_is_refused(monkeypatch, fans_
         decode_mesh(encode_mesh(F, UV), len(UV))
 
 
-def test_a_chunk_without_positions_decodes_to_the_same_faces_only_where_positions_are_optional():
+def test_a_chunk_without_positions_decodes_to_the_same_faces_only_where_positions_are_optional(differences_only):
     V, F = icosphere(2)
     UV = np.random.default_rng(3).uniform(-1, 1, (len(V), 2))
     connectivity, positions = encode_mesh_parts(F, UV, 9)

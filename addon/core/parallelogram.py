@@ -1,0 +1,105 @@
+"""Integer vertex positions predicted from their decoded neighbours, for an intra layer.
+
+A mesh's positions are smooth along the surface, so a position quantized to integers is sent as
+its difference to a prediction from positions already decoded (format version 11; Touma and
+Gotsman's parallelogram rule, as in Draco). The decoder works in *ticks*, each a vectorized step
+over many vertices: breadth-first levels from vertex 0, each level in two ticks — first its
+vertices that close a parallelogram over a triangle of lower levels, then the rest. A vertex is
+predicted by the rounded mean of ``a + b − c`` over every triangle ``(v, a, b)`` whose corners
+``a``, ``b`` and the corner ``c`` across the edge ``ab`` were decoded at earlier ticks, or, with
+no such triangle, by the rounded mean of its neighbours decoded at earlier ticks (a lower level
+always has one); level 0 (vertex 0, and any vertex it does not reach) is predicted by 0. Every
+step is integer arithmetic, so every decoder gets the same values. Elastic cow's rest layer at
+its intra quarter step: 5.1 KB where the image and vertex residuals took 8.0.
+"""
+
+import numpy as np
+from scipy.sparse.csgraph import shortest_path
+
+from .topology import vertex_adjacency
+
+MAX_MAGNITUDE = 2 ** 36  # |position| and |residual|: sums over 2²² neighbours of 3 of them stay in int64
+
+
+class ParallelogramPredictor:
+    """The ticks and prediction links of the faces ``F`` (m, 3) over ``n`` vertices."""
+
+    def __init__(self, n, F):
+        F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+        graph = vertex_adjacency(n, F)
+        distance = shortest_path(graph, unweighted=True, indices=0) if n else np.zeros(0)
+        level = np.where(np.isfinite(distance), distance, 0).astype(np.int64)
+        self.levels = int(level.max(initial=0))
+        v, a, b, c = _corners_across(F, n)
+        below = lambda u: (u >= 0) & (level[np.maximum(u, 0)] < level[v])  # noqa: E731
+        early = np.zeros(n, dtype=bool)
+        early[v[below(a) & below(b) & below(c)]] = True
+        self.tick = np.where(level > 0, 2 * level - early, 0)
+        before = lambda u: (u >= 0) & (self.tick[np.maximum(u, 0)] < self.tick[v])  # noqa: E731
+        closes = before(a) & before(b) & before(c)
+        self.parallelograms = _Links(n, v[closes], np.stack([a, b, c], axis=1)[closes])
+        i, j = np.repeat(np.arange(n), np.diff(graph.indptr)), graph.indices
+        has_parallelogram = np.bincount(v[closes], minlength=n) > 0
+        mean = (self.tick[j] < self.tick[i]) & ~has_parallelogram[i]
+        self.neighbours = _Links(n, i[mean], j[mean][:, None])
+        self.order = np.argsort(self.tick, kind="stable")
+        self.tick_ends = np.searchsorted(self.tick[self.order], np.arange(self.tick.max(initial=0) + 1), "right")
+
+    def _predict(self, q, vertices):
+        """Predictions (k, 3) of the sorted ``vertices`` (k,) from ``q``, which must hold every
+        position decoded before their tick."""
+        prediction = np.zeros((len(vertices), 3), dtype=np.int64)
+        for links, value in ((self.parallelograms, lambda ends: q[ends[:, 0]] + q[ends[:, 1]] - q[ends[:, 2]]),
+                             (self.neighbours, lambda ends: q[ends[:, 0]])):
+            rows, ends, starts, count = links.of(vertices)
+            if len(rows):
+                total = np.add.reduceat(value(ends), starts, axis=0)
+                prediction[rows] = (2 * total + count[:, None]) // (2 * count[:, None])
+        return prediction
+
+    def residuals(self, q):
+        """``q`` (n, 3) int64 minus its prediction, every vertex at once (the encoder has them all)."""
+        return q - self._predict(q, np.arange(len(q)))
+
+    def positions(self, residuals):
+        """Inverse of :meth:`residuals`, tick by tick; ValueError if a position would pass
+        ``MAX_MAGNITUDE`` (only a hostile stream's residuals get there)."""
+        if len(residuals) and np.abs(residuals).max() > MAX_MAGNITUDE:
+            raise ValueError(f"position residuals beyond ±{MAX_MAGNITUDE}")
+        q = residuals.copy()
+        for start, end in zip(self.tick_ends[:-1], self.tick_ends[1:]):
+            vertices = self.order[start:end]  # sorted: a stable sort by tick
+            q[vertices] += self._predict(q, vertices)
+            if len(vertices) and np.abs(q[vertices]).max() > MAX_MAGNITUDE:
+                raise ValueError(f"positions beyond ±{MAX_MAGNITUDE}")
+        return q
+
+
+class _Links:
+    """Each vertex's prediction links (rows of ``ends``), grouped by vertex."""
+
+    def __init__(self, n, vertex, ends):
+        order = np.argsort(vertex, kind="stable")
+        self.vertex, self.ends = vertex[order], ends[order]
+        self.first = np.searchsorted(self.vertex, np.arange(n + 1))  # vertex u's links: first[u]:first[u + 1]
+
+    def of(self, vertices):
+        """For the sorted ``vertices``: which have links (indices into ``vertices``), their links'
+        ends stacked, where each one's links start in that stack, and how many it has."""
+        count = self.first[vertices + 1] - self.first[vertices]
+        rows = np.flatnonzero(count)
+        count = count[rows]
+        picked = np.repeat(self.first[vertices[rows]] - np.cumsum(count) + count, count) + np.arange(count.sum())
+        return rows, self.ends[picked], np.cumsum(count) - count, count
+
+
+def _corners_across(F, n):
+    """For each corner ``v`` of each face, the face's other corners ``a``, ``b`` (in its order
+    after ``v``) and the corner ``c`` across the edge ``ab`` in the face sharing it (−1: none)."""
+    v, a, b = F.ravel(), F[:, [1, 2, 0]].ravel(), F[:, [2, 0, 1]].ravel()
+    key = a * n + b
+    order = np.argsort(key, kind="stable")
+    twin = np.minimum(np.searchsorted(key[order], b * n + a), max(len(key) - 1, 0))
+    found = key[order][twin] == b * n + a if len(key) else np.zeros(0, dtype=bool)
+    c = np.where(found, v[order][twin], -1) if len(key) else np.zeros(0, dtype=np.int64)
+    return v, a, b, c
