@@ -6,7 +6,8 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    predicted, channel by channel, from the decoded layers of its group (the group's intra
    layer and up to ``references`` most recent ones) plus an affine map of the previous one:
    ``P_c = L_c + Σ_j α_j (D_j,c − L_c) + β·L + γ`` with ``L`` the previous decoded layer.
-   The encoder fits α, β, γ by least squares against the true layer and sends them as f32.
+   The encoder fits α, β, γ by least squares against the true layer and sends them as
+   integers in steps the decoder derives from its reference layers (:func:`_coefficient_steps`).
    A layer that moves within the span of earlier poses is predicted almost exactly.
    **Smoothed references.** The decoded layers carry their quantizer's noise, which those
    differences would carry into the prediction; the encoder also fits the same predictor on
@@ -27,6 +28,11 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    inter stream's intra layers use a quarter step: every layer predicted from them inherits
    their error (cactus at 55 dB: 5.68 → 4.30 bpvf with handle prediction).
 
+An intra layer may instead send its positions rounded to the step (not dead-zoned) as integers,
+each predicted from its decoded neighbours (``core/parallelogram.py``, format version 11): no
+image part, no per-vertex layer; the encoder keeps whichever is smaller (elastic cow's rest
+layer at its quarter step: 8.0 → 5.1 KB).
+
 The decoder needs only the stream: its ``MESH`` chunk carries connectivity and each vertex's
 unfolded position, from which ``R`` is rebuilt. The encoder builds ``R`` from the same
 quantized positions, so encoder and decoder predict from identical layers.
@@ -44,6 +50,7 @@ from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
+from .parallelogram import MAX_MAGNITUDE, ParallelogramPredictor
 from .threads import in_background
 from .topology import vertex_adjacency
 from .wavelet_network import farthest_points
@@ -69,7 +76,8 @@ STEP_SAMPLE = 1024  # vertices (about) whose RMS sets the coefficient steps
 _QUANTIZED_COEFFICIENTS = 10  # the first format version whose predictor coefficients are integers, not f32
 SMOOTHING = 4  # neighbour-averaging passes over the predictor's layer differences (0: none, as in version 4)
 MAX_SMOOTHING = 64
-_INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED = 1, 2, 4, 8, 16  # layer flags
+_INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED, _POSITIONS = 1, 2, 4, 8, 16, 32  # layer flags
+_PREDICTED_POSITIONS = 11  # the first format version whose intra layers may send predicted positions
 
 
 def _dead_zone(x, zone):
@@ -448,18 +456,28 @@ def solve_budget_problem(n, models, edited_groups):
 
 class _HandlePredictor:
     """Laplacian-editing predictions from handle offsets, with the factorized editor of the
-    current group (layers come group by group, so an earlier group's is dropped)."""
+    current group (layers come group by group, so an earlier group's is dropped). ``editors``:
+    a dict the factorizations are kept in, by handles and rest layer, for an encode's two
+    passes (with and without image layers) to share: their intra layers are the same when they
+    send predicted positions."""
 
-    def __init__(self, handles, faces):
+    def __init__(self, handles, faces, editors=None):
         self.handles, self.faces = handles, faces
         self.group, self.editor = None, None
+        self.editors = {} if editors is None else editors
 
     def prepare(self, group, rest):
         """Start factorizing the editor of ``group``, whose rest layer is ``rest`` (n, 3), on a
         worker thread: the group's first handle trial then rarely waits for it (armadillo bend:
         the 0.18-s factorization hides behind the coding of the layers before its one trial)."""
         self.group = group
-        self.editor = in_background(LaplacianEditor, np.array(rest, dtype=np.float64), self.faces, self.handles)
+        rest = np.array(rest, dtype=np.float64)
+        key = (self.handles.tobytes(), rest.tobytes())
+        if key not in self.editors:
+            for old in list(self.editors)[:-1]:  # the last one may be the other pass's
+                del self.editors[old]
+            self.editors[key] = in_background(LaplacianEditor, rest, self.faces, self.handles)
+        self.editor = self.editors[key]
 
     def predict(self, group, rest, linear, offsets, step):
         """``rest`` (n, 3) deformed so the handles sit at ``linear[handles] + offsets · step``.
@@ -495,6 +513,7 @@ class SequenceEncoder:
         self.bare_mesh_payload = connectivity + mesh_chunk.NO_POSITIONS  # for streams without image layers
         self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
+        self.positions = _positions_predictor(len(uv), self.faces)  # None: too many levels to decode
         self.size = size
         self._trained = {}  # (deformation, its rest layer's bytes) → (start, network); rate control re-encodes
 
@@ -513,24 +532,32 @@ class SequenceEncoder:
         A stream none of whose layers has an image part sends no unfolded positions (cactus:
         5.1 of the ``MESH`` chunk's 14.4 KB). When the image layers chosen layer by layer save
         less than that (fine steps, where the per-vertex residual carries the layer), the
-        sequence is also coded without them and the smaller stream is kept.
+        sequence is also coded without them and the smaller stream is kept. Coding with image
+        layers stops early once they could not pay for the positions even if the layers still
+        to come saved twice as much as those so far did (armadillo bend at 60 dB: its image
+        layers saved 0.6 KB, its positions cost 11.7 KB).
 
         Keyword options are those of :meth:`_encode`.
         """
-        encoded, saved_bits = self._encode(frames, step, image_ratios=image_ratios, **options)
-        if any(info.image_ratio for info in encoded.layers):
-            if saved_bits < 8 * (len(self.mesh_payload) - len(self.bare_mesh_payload)):
-                plain, _ = self._encode(frames, step, image_ratios=(), **options)
-                if len(plain.data) < len(encoded.data):
-                    plain.dropped_images = True
-                    return plain
+        positions_bits = 8 * (len(self.mesh_payload) - len(self.bare_mesh_payload))
+        editors = {}  # both passes' handle predictions share their factorizations
+        encoded, saved_bits = self._encode(frames, step, image_ratios=image_ratios,
+                                           give_up_below=positions_bits if image_ratios else 0, editors=editors,
+                                           **options)
+        if encoded is None or (any(info.image_ratio for info in encoded.layers) and saved_bits < positions_bits):
+            plain, _ = self._encode(frames, step, image_ratios=(), editors=editors, **options)
+            if encoded is None or len(plain.data) < len(encoded.data):
+                plain.dropped_images = True
+                return plain
         return encoded
 
     def _encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
                 image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None,
-                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING):
+                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING, give_up_below=0, editors=None):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``: ``(EncodedSequence, the bits
-        its image layers saved by the entropy estimate)``.
+        its image layers saved by the entropy estimate)``; ``(None, those bits)`` once, from the
+        third layer on, twice their rate so far over every layer stays below ``give_up_below``.
+        ``editors``: the handle predictor's factorizations (see :class:`_HandlePredictor`).
 
         ``smoothing``: neighbour-averaging passes over the differences an inter layer is
         predicted from (0: the raw decoded layers, as format version 4 predicts).
@@ -572,7 +599,7 @@ class SequenceEncoder:
         if too_costly:
             raise ValueError(too_costly)
         handles = choose_handles(frames[0], handle_fraction) if mode == "inter" else None
-        predictor = _HandlePredictor(handles, self.faces) if handles is not None else None
+        predictor = _HandlePredictor(handles, self.faces, editors) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         losing = {}  # group → its handle trials lost in a row
         unpaid = {}  # group → what its trials saved, towards the decoder's factorization
@@ -630,6 +657,8 @@ class SequenceEncoder:
                                 payload, decoded[k], ratio, saved = trial
                                 edited.append(group)
                 saved_bits += saved
+                if give_up_below and k >= 2 and 2 * saved_bits * len(frames) < give_up_below * (k + 1):
+                    return None, saved_bits
                 data += owv_stream.chunk("FRAM", payload)
                 infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data),
                                        handle_predicted=bool(payload[4] & _HANDLES)))
@@ -661,8 +690,10 @@ class SequenceEncoder:
                        fine=False, smoothed=False):
         """The cheapest of: vertex residual only, or an image layer at each ratio plus the rest.
 
-        Candidates are ranked by an entropy estimate, so only the chosen one is packed. Returns
-        the payload, the decoded layer, the image ratio (0: none) and the bits the image saved.
+        Candidates are ranked by an entropy estimate, so only the chosen one is packed; an intra
+        layer also packs its positions, predicted across the mesh, and keeps them if smaller.
+        Returns the payload, the decoded layer, the image ratio (0: none) and the bits the image
+        saved.
         ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
         at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers); ``smoothed``: the predictor
         combines smoothed references (:func:`_differences`).
@@ -696,7 +727,16 @@ class SequenceEncoder:
             image_step, q, approximation = image
             payload += struct.pack("<f", image_step) + _pack_ints(q)
         payload += _pack_ints(qv.ravel())
-        return payload, prediction + approximation + qv * step, ratio, candidates[0][0] - bits
+        decoded = prediction + approximation + qv * step
+        if intra and self.positions is not None:
+            q = np.rint(residual / step)
+            if np.abs(q).max(initial=0) <= MAX_MAGNITUDE:
+                q = q.astype(np.int64)
+                positions = (struct.pack("<IBB", k, _INTRA | _POSITIONS | (_FINE if fine else 0), 0)
+                             + _pack_ints(self.positions.residuals(q).ravel()))
+                if len(positions) < len(payload):
+                    return positions, prediction + q * step, 0.0, 0.0
+        return payload, decoded, ratio, candidates[0][0] - bits
 
 
 def _estimated_bits(values, block=4096):
@@ -909,6 +949,13 @@ def decode_sequence(data, progress=None):
     if too_costly:
         raise OwvError(too_costly)
     R = readback_matrix_uv(uv, header.size) if uv is not None else None  # None: no layer has an image part
+    positions = None
+    if version >= _PREDICTED_POSITIONS and any(kind == "FRAM" and len(payload) > 4 and payload[4] & _POSITIONS
+                                               for kind, payload, _ in frame_chunks):
+        positions = _positions_predictor(n, faces)
+        if positions is None:
+            raise OwvError(f"sequence stream predicts positions over more than {mesh_chunk.max_levels(n)} "
+                           "breadth-first levels of its mesh")
     smoother = _Smoother(faces, n, header.smoothing) if header.smoothing and header.mode == "inter" else None
     frames = np.empty((len(frame_chunks), n, 3))
     deformers = {}
@@ -924,7 +971,7 @@ def decode_sequence(data, progress=None):
         else:
             with np.errstate(over="ignore", invalid="ignore"):  # overflowing layers are refused inside
                 frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother,
-                                          version)
+                                          version, positions)
         if progress:
             progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
@@ -938,8 +985,16 @@ def _read_handles(payload, n):
     return handles
 
 
-def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version):
-    """Layer ``k`` (n, 3) from its FRAM payload in a stream of format ``version``."""
+def _positions_predictor(n, faces):
+    """The parallelogram predictor of intra layers' positions, or None for a mesh whose
+    breadth-first levels a decoder would walk for too long (a long strip)."""
+    predictor = ParallelogramPredictor(n, faces)
+    return predictor if predictor.levels <= mesh_chunk.max_levels(n) else None
+
+
+def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, positions=None):
+    """Layer ``k`` (n, 3) from its FRAM payload in a stream of format ``version``;
+    ``positions``: the stream's :func:`_positions_predictor` (None if no layer needs it)."""
     huffman_blocks = version >= 6
     r = Reader(payload, f"layer {k}")
     index, flags, p = r.unpack("<IBB")
@@ -947,8 +1002,10 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         raise OwvError(f"layer chunk {k} says it is layer {index} (chunks out of order)")
     intra = bool(flags & _INTRA)
     smoothed = bool(flags & _SMOOTHED)
-    if (intra != bool(_is_intra(k, header)) or flags & ~(_INTRA | _IMAGE | _HANDLES | _FINE | _SMOOTHED)
-            or bool(flags & _FINE) != (intra and header.mode == "inter") or (smoothed and (intra or smoother is None))):
+    known = _INTRA | _IMAGE | _HANDLES | _FINE | _SMOOTHED | (_POSITIONS if version >= _PREDICTED_POSITIONS else 0)
+    if (intra != bool(_is_intra(k, header)) or flags & ~known
+            or bool(flags & _FINE) != (intra and header.mode == "inter") or (smoothed and (intra or smoother is None))
+            or (flags & _POSITIONS and (flags & (_IMAGE | _HANDLES) or not intra))):
         raise OwvError(f"layer {k} has flags {flags}, which this stream's mode does not allow")
     refs = [] if intra else _reference_indices(k, header, model_coded)
     if p != (0 if intra else len(refs) + 3 + smoothed):
@@ -965,6 +1022,15 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         coefficients = np.zeros((3, 0))
     if not np.isfinite(coefficients).all():
         raise OwvError(f"layer {k} has non-finite predictor coefficients")
+    step = header.step * (KEY_STEP_RATIO if flags & _FINE else 1)
+    if flags & _POSITIONS:
+        try:
+            q = positions.positions(_unpack_ints(r, 3 * header.vertices, huffman_blocks).reshape(-1, 3))
+        except ValueError as error:
+            raise OwvError(f"layer {k}: {error}") from None
+        if r.offset != len(payload):
+            raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")
+        return np.broadcast_to(header.centre, (header.vertices, 3)) + q * step
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
          else _apply_predictor(refs, frames, coefficients, used))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
@@ -981,7 +1047,6 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
             raise OwvError(f"layer {k} has an invalid image quantizer step")
         q = _unpack_ints(r, lay.count, huffman_blocks)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
-    step = header.step * (KEY_STEP_RATIO if flags & _FINE else 1)
     V += _unpack_ints(r, 3 * header.vertices, huffman_blocks).reshape(-1, 3) * step
     if r.offset != len(payload):
         raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")

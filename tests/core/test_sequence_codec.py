@@ -77,6 +77,31 @@ def test_a_stream_whose_image_layers_save_less_than_the_positions_cost_drops_bot
         assert len(sc.decode_sequence(encoded.data[:layer.end]).frames) == layer.index + 1
 
 
+def test_coding_with_image_layers_stops_once_they_cannot_pay_for_the_positions(sphere, encoder):
+    frames = wobble(sphere[0])
+    with_images, saved_bits = encoder._encode(frames, 1e-3)  # no bar: every layer coded
+    assert with_images is not None and saved_bits > 0
+    # the first two inter layers' savings, at twice their rate over all layers, stay below the bar
+    gave_up, saved_early = encoder._encode(frames, 1e-3, give_up_below=10 ** 9)
+    assert gave_up is None and 0 < saved_early <= saved_bits
+    plain, _ = encoder._encode(frames, 1e-3, image_ratios=())
+    assert encoder.encode(frames, 1e-3).data == plain.data
+
+
+def test_an_encodes_two_passes_share_the_handle_editors_factorization(sphere):
+    V, F = sphere[0], sphere[1]
+    editors = {}
+    handles = sc.choose_handles(V, 0.05)
+    first, second = sc._HandlePredictor(handles, F, editors), sc._HandlePredictor(handles, F, editors)
+    first.prepare(0, V)
+    second.prepare(0, V.copy())
+    assert second.editor is first.editor and len(editors) == 1
+    moved = V * 1.01
+    second.prepare(0, moved)
+    second.prepare(3, moved * 1.01)  # the previous one stays (the other pass may ask for it); older ones go
+    assert len(editors) == 2 and first.editor not in editors.values() and second.editor in editors.values()
+
+
 def test_an_image_layer_in_a_stream_without_positions_is_refused(sphere, encoder):
     with_images, _ = encoder._encode(wobble(sphere[0]), 1e-3)
     chunks = owv_stream.read_chunks(with_images.data)
@@ -104,6 +129,43 @@ def test_every_coordinate_is_within_the_dead_zone(sphere, encoder, mode, step):
     error = np.abs(decoded - frames)
     assert error.max() <= sc.DEAD_ZONE * step * (1 + 1e-6)
     assert error.max() > 0.4 * step  # the bound is tight, not vacuous
+
+
+@pytest.fixture(scope="module")
+def knight():
+    """A real 502-vertex mesh, its sphere map and a wobble of it: unlike a sphere's, its rest
+    layer costs less as predicted positions than as an image part and per-vertex residuals."""
+    from addon.core.mesh_files import read_off
+    from addon.core.parameterize import parameterize
+    from tests.conftest import data_path
+
+    V, F = read_off(data_path("meshes", "decimated-knight.off"))
+    return V, F, parameterize(V, F)[0], wobble(V, layers=5)
+
+
+@pytest.mark.parametrize("mode", sc.MODES)
+def test_intra_layers_send_predicted_positions_when_smaller(knight, mode):
+    V, F, S, frames = knight
+    step = 1e-3 * bbox_diagonal(V)
+    encoded = sequence_encoder(V, F, S, len(V), size=33).encode(frames, step, mode=mode)
+    intra = [k for k, info in enumerate(encoded.layers) if info.intra]
+    flags = [payload[4] for kind, payload, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
+    assert all(flags[k] & sc._POSITIONS for k in intra) and len(intra) == (1 if mode == "inter" else 5)
+    decoded = sc.decode_sequence(encoded.data).frames
+    np.testing.assert_array_equal(decoded, encoded.decoded)
+    fine = sc.KEY_STEP_RATIO if mode == "inter" else 1.0
+    error = np.abs(decoded[intra] - frames[intra])
+    assert 0.45 * fine * step < error.max() <= 0.5 * fine * step * (1 + 1e-9)  # rounded, not dead-zoned
+
+
+def test_a_mesh_with_too_many_levels_codes_its_intra_layers_as_before(knight, monkeypatch):
+    V, F, S, frames = knight
+    data = (Path(__file__).parent / "streams" / f"knight_33_v{owv_stream.VERSION}.owv").read_bytes()
+    monkeypatch.setattr(mesh_chunk, "max_levels", lambda n: 3)  # the knight has more
+    encoded = sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-3 * bbox_diagonal(V))
+    assert [p[4] for k, p, _ in owv_stream.read_chunks(encoded.data) if k == "FRAM"][0] == 9
+    with pytest.raises(OwvError, match="more than 3 breadth-first levels"):
+        sc.decode_sequence(data)
 
 
 @pytest.mark.parametrize("passes", [0, 2])
@@ -676,14 +738,14 @@ def test_a_group_stops_trying_handles_after_losing_in_a_row(sphere, encoder, mon
     tried = sc.SequenceEncoder._code_with_handles
     monkeypatch.setattr(sc.SequenceEncoder, "_code_with_handles",
                         lambda self, k, *args: trials.append(k) or tried(self, k, *args))
-    encoded = encoder.encode(frames, 1e-3)
+    encoded = encoder.encode(frames, 1e-3, image_ratios=())  # one pass
     assert trials == [1, 2, 3] and not any(layer.handle_predicted for layer in encoded.layers)
     trials.clear()
-    encoder.encode(frames, 1e-3, key_interval=5)
+    encoder.encode(frames, 1e-3, key_interval=5, image_ratios=())
     assert trials == [1, 2, 3, 6, 7, 8]
     trials.clear()
     monkeypatch.setattr(sc, "HANDLE_PATIENCE", 100)
-    assert encoder.encode(frames, 1e-3).data == encoded.data  # what patience saved was only lost trials
+    assert encoder.encode(frames, 1e-3, image_ratios=()).data == encoded.data  # patience saved only lost trials
     assert trials == list(range(1, 9))
 
 
@@ -774,6 +836,7 @@ def test_estimated_bits_is_each_blocks_empirical_entropy():
 def test_each_groups_editor_is_factorized_once_ahead_of_its_trials(bending, encoder, monkeypatch, threads):
     """The editor of a group is built when its intra layer is coded (on a worker thread when there
     are two), once per group, and the stream is the same bytes either way."""
+    frames = np.concatenate([bending, 1.01 * bending])  # group 6's rest layer another one's
     monkeypatch.setenv("OCTAWAVE_THREADS", threads)
     events, built = [], []
     editor, start, trial = sc.LaplacianEditor, sc.in_background, sc.SequenceEncoder._code_with_handles
@@ -781,13 +844,13 @@ def test_each_groups_editor_is_factorized_once_ahead_of_its_trials(bending, enco
     monkeypatch.setattr(sc, "in_background", lambda *call: events.append("factorize") or start(*call))
     monkeypatch.setattr(sc.SequenceEncoder, "_code_with_handles",
                         lambda self, k, *args: events.append(k) or trial(self, k, *args))
-    encoded = encoder.encode(np.concatenate([bending, bending]), 1e-3, key_interval=6, image_ratios=())
+    encoded = encoder.encode(frames, 1e-3, key_interval=6, image_ratios=())
     assert events[0] == "factorize" and events.index("factorize", 1) < events.index(7)
     assert events.count("factorize") == len(built) == 2  # groups 0 and 6, once each
     np.testing.assert_array_equal(built, encoded.decoded[[0, 6], 0])  # each group's decoded rest layer
     assert sum(layer.handle_predicted for layer in encoded.layers) >= 2
     monkeypatch.setenv("OCTAWAVE_THREADS", "2" if threads == "1" else "1")
-    assert encoder.encode(np.concatenate([bending, bending]), 1e-3, key_interval=6, image_ratios=()).data == encoded.data
+    assert encoder.encode(frames, 1e-3, key_interval=6, image_ratios=()).data == encoded.data
 
 
 @pytest.mark.parametrize("threads", ["1", "2"])

@@ -1,6 +1,6 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format versions 4 to 10 and are never rewritten to
+The files in ``streams/`` were written at format versions 4 to 11 and are never rewritten to
 make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
 steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
 decoder's arithmetic changed, and streams users already have would decode differently. Only a
@@ -18,12 +18,14 @@ from addon.core import compress, owv_stream, sequence_codec
 from addon.core.geometry_image import bake_geometry_image
 from addon.core.octahedral import sphere_to_square
 from addon.core.sequence import sequence_encoder
+from tests.conftest import data_path
 from tests.core.test_sequence_codec import bent_caps, wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11"}  # the version 4 files kept their first names
 MODELLED = [version for version in owv_stream.READABLE if version >= 9]  # MODL chunks carry the network
+POSITIONED = [version for version in owv_stream.READABLE if version >= 11]  # intra layers as predicted positions
 
 
 def still(version):
@@ -38,13 +40,17 @@ def modelled(version):
     return HERE / f"bent_caps_33{SUFFIX[version]}.owv"
 
 
+def positioned(version):
+    return HERE / f"knight_33{SUFFIX[version]}.owv"
+
+
 # FRAM flags of the golden sequence streams: intra at the fine step (9); handles and an image
 # layer (6), on smoothed references (22); linear only (0), on smoothed references (16). In the
 # version 6 stream layer 1's vertex residuals are a block of Huffman-coded triples; the version
 # 7 streams' MESH chunks are Edgebreaker walks; the version 8 sequence has no image layer
 # (handles alone: 4, 20), so its MESH chunk sends no unfolded positions.
 MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
-                8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16]}
+                8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16], 11: [9, 4, 20, 16, 16]}
 
 
 def _decoded_still(data):
@@ -94,10 +100,22 @@ def test_a_model_coded_sequence_stream_decodes_as_it_did_without_training(versio
     assert first.network.families == ["mexican_hat"] * 3 + ["beta2"] * 2
 
 
+@pytest.mark.parametrize("version", POSITIONED)
+def test_a_sequence_stream_with_predicted_positions_decodes_as_it_did(version):
+    data = positioned(version).read_bytes()
+    decoded = sequence_codec.decode_sequence(data)
+    expected = np.load(f"{positioned(version)}.npz")
+    np.testing.assert_allclose(decoded.frames, expected["frames"], rtol=0, atol=1e-9)
+    flags = [payload[4] for kind, payload, _ in owv_stream.read_chunks(data) if kind == "FRAM"]
+    assert flags == [41, 0, 16, 16, 16]  # the intra layer's positions predicted across the mesh (32)
+
+
 @pytest.mark.parametrize("relabelled, reason", [(5, "integer block of unknown kind 32"),
-                                                (6, "unknown vertex order kind 2"), (7, "unknown position kind 2")])
+                                                (6, "unknown vertex order kind 2"), (7, "unknown position kind 2"),
+                                                (10, "layer 0 has flags 41")])
 def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_came_later(relabelled, reason):
-    source = moving(relabelled + 1).read_bytes()  # Huffman blocks came with 6, walked meshes with 7, bare ones with 8
+    # Huffman blocks came with 6, walked meshes with 7, bare ones with 8, predicted positions with 11
+    source = (positioned if relabelled == 10 else moving)(relabelled + 1).read_bytes()
     data = source[:4] + relabelled.to_bytes(2, "little") + source[6:]  # the CRCs do not cover the version
     with pytest.raises(owv_stream.OwvError, match=reason):
         sequence_codec.decode_sequence(data)
@@ -106,7 +124,12 @@ def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_c
 def _write():
     """Write the streams of the current version and what they decode to (run only for a new
     format version)."""
-    STILL, MOVING, MODELLED = still(owv_stream.VERSION), moving(owv_stream.VERSION), modelled(owv_stream.VERSION)
+    from addon.core.mesh_files import read_off
+    from addon.core.metrics import bbox_diagonal
+    from addon.core.parameterize import parameterize
+
+    version = owv_stream.VERSION
+    STILL, MOVING, MODELLED, POSITIONED = still(version), moving(version), modelled(version), positioned(version)
     HERE.mkdir(exist_ok=True)
     V, F = icosphere(2)
     V = V * np.array([2.0, 1.0, 0.5])
@@ -127,8 +150,13 @@ def _write():
     pulled = sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-5, models=models).data
     MODELLED.write_bytes(pulled)
     np.savez_compressed(f"{MODELLED}.npz", frames=sequence_codec.decode_sequence(pulled).frames)
-    print(f"wrote {STILL} ({len(data)} bytes), {MOVING} ({len(encoded.data)} bytes) and {MODELLED} "
-          f"({len(pulled)} bytes)", file=sys.stderr)
+    V, F = read_off(data_path("meshes", "decimated-knight.off"))  # a real mesh: its intra layer takes positions
+    S, _ = parameterize(V, F)
+    knight = sequence_encoder(V, F, S, len(V), size=33).encode(wobble(V, layers=5), 1e-3 * bbox_diagonal(V)).data
+    POSITIONED.write_bytes(knight)
+    np.savez_compressed(f"{POSITIONED}.npz", frames=sequence_codec.decode_sequence(knight).frames)
+    print(f"wrote {STILL} ({len(data)} bytes), {MOVING} ({len(encoded.data)} bytes), {MODELLED} "
+          f"({len(pulled)} bytes) and {POSITIONED} ({len(knight)} bytes)", file=sys.stderr)
 
 
 if __name__ == "__main__":
