@@ -71,6 +71,17 @@ def triples_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 1e-2, handle_fraction=0.0).data
 
 
+def positions_stream():
+    """Four layers of the 642-vertex sphere, its vertices in a random order and growing a little
+    each time: its MESH chunk sends the walk order as a Lehmer number (order kind 3) and its
+    intra layer parallelogram-predicted positions (flag 32)."""
+    S, F = icosphere(3)  # a unit sphere of 642 vertices
+    shuffled = np.random.default_rng(7).permutation(len(S))
+    S, F = S[shuffled], np.argsort(shuffled)[F]
+    frames = np.stack([S * (1 + 0.02 * k) for k in range(4)])
+    return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-3, handle_fraction=0.0).data
+
+
 def network_stream():
     """Four layers of the 642-vertex sphere, layers 1–3 model-coded as one handle edit that
     bends its caps sideways: the first ``MODL`` chunk carries a trained wavelet network."""
@@ -150,6 +161,7 @@ def run(args):
              ("sequence", sequence_stream(), decode_sequence, "SEQH", total),
              ("handle-predicted sequence", bending_stream(), decode_sequence, "SEQH", total // 5),  # Laplacian solves
              ("Huffman-coded sequence", triples_stream(), decode_sequence, "SEQH", total // 2),
+             ("predicted-position sequence", positions_stream(), decode_sequence, "SEQH", total // 2),
              ("wavelet-network sequence", network_stream(), decode_sequence, "SEQH", total // 10))
     for name, data, decode, header, count in seeds:
         rng = np.random.default_rng(12_345)

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 
 STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH"),
            "handles": (fuzz.bending_stream, "SEQH"), "triples": (fuzz.triples_stream, "SEQH"),
-           "network": (fuzz.network_stream, "SEQH")}
+           "network": (fuzz.network_stream, "SEQH"), "positions": (fuzz.positions_stream, "SEQH")}
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -96,6 +96,12 @@ def test_sequences_with_huffman_blocks_are_refused_or_decoded(candidate):
     _check_sequence(candidate)
 
 
+@FUZZ
+@given(mutated("positions"))
+def test_sequences_with_predicted_positions_and_a_lehmer_order_are_refused_or_decoded(candidate):
+    _check_sequence(candidate)
+
+
 @settings(FUZZ, max_examples=100)  # each decode runs Laplacian solves: fewer cases
 @given(mutated("network"))
 def test_model_coded_sequences_with_a_network_are_refused_or_decoded(candidate):
@@ -110,3 +116,6 @@ def test_the_unmutated_streams_decode():
     assert len(decode_sequence(stream("triples")).frames) == 4
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("network"))].count("MODL") == 3
     assert len(decode_sequence(stream("network")).frames) == 4
+    chunks = owv_stream.read_chunks(stream("positions"))
+    assert chunks[1][1][9] == 3 and chunks[2][1][4] & sequence_codec._POSITIONS  # Lehmer order, predicted positions
+    assert len(decode_sequence(stream("positions")).frames) == 4
