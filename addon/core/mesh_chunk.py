@@ -4,7 +4,8 @@ Vertex indices keep the input's order (decoders must give vertices back as they 
 may come back in another order and rotated, with their orientation kept. A closed genus-0 mesh
 (every sequence's, and most self-contained streams') goes as Edgebreaker symbols
 (``core/edgebreaker.py``, format version 7) plus the walk's vertex order as index differences
-(cactus 21.0 → 9.4 KB, elastic cow 7.7 → 3.3 KB). Other meshes use the fan coder, which renumbers
+(cactus 21.0 → 9.4 KB, elastic cow 7.7 → 3.3 KB) or, up to 2¹⁴ vertices where smaller, as its
+Lehmer number (``core/permutation.py``, version 11: the cactus's random order 8.0 → 7.2 KB). Other meshes use the fan coder, which renumbers
 vertices along a traversal that keeps neighbours close (reverse Cuthill–McKee) when that is
 cheaper than the input order, sends the traversal as index differences, rotates every face to
 start at its smallest index, sorts the faces and then walks the faces sharing a first corner
@@ -22,11 +23,11 @@ import math
 import struct
 
 import numpy as np
-from scipy.sparse.csgraph import reverse_cuthill_mckee, shortest_path
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from . import edgebreaker, permutation, varint
 from .owv_stream import VERSION, OwvError, Reader
-from .topology import vertex_adjacency
+from .topology import graph_levels, vertex_adjacency
 
 UV_BITS = 12  # single-mesh streams: 1/16 pixel at 257², where the encoder measures at the exact positions
 SUBPIXEL_BITS = 2  # sequence streams: a quarter pixel, the image side's bits + 2 (see uv_bits_for)
@@ -86,8 +87,7 @@ class _LevelPredictor:
 
     def __init__(self, n, F, root):
         graph = vertex_adjacency(n, F)
-        distance = shortest_path(graph, unweighted=True, indices=root) if n else np.zeros(0)
-        self.level = np.where(np.isfinite(distance), distance, 0).astype(np.int64)
+        self.level = graph_levels(graph, root)
         self.by_level = np.argsort(self.level, kind="stable")
         self.level_ends = np.searchsorted(self.level[self.by_level], np.arange(self.level.max(initial=0) + 1), "right")
         i, j = np.repeat(np.arange(n), np.diff(graph.indptr)), graph.indices  # each edge once per direction

@@ -14,9 +14,8 @@ its intra quarter step: 5.1 KB where the image and vertex residuals took 8.0.
 """
 
 import numpy as np
-from scipy.sparse.csgraph import shortest_path
 
-from .topology import vertex_adjacency
+from .topology import graph_levels, vertex_adjacency
 
 MAX_MAGNITUDE = 2 ** 36  # |position| and |residual|: sums over 2²² neighbours of 3 of them stay in int64
 
@@ -27,8 +26,7 @@ class ParallelogramPredictor:
     def __init__(self, n, F):
         F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
         graph = vertex_adjacency(n, F)
-        distance = shortest_path(graph, unweighted=True, indices=0) if n else np.zeros(0)
-        level = np.where(np.isfinite(distance), distance, 0).astype(np.int64)
+        level = graph_levels(graph, 0)
         self.levels = int(level.max(initial=0))
         v, a, b, c = _corners_across(F, n)
         below = lambda u: (u >= 0) & (level[np.maximum(u, 0)] < level[v])  # noqa: E731

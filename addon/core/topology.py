@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, shortest_path
 
 
 @dataclass
@@ -73,6 +73,15 @@ def vertex_adjacency(n, F):
     A = sp.csr_matrix((np.ones(2 * len(H)), (np.r_[H[:, 0], H[:, 1]], np.r_[H[:, 1], H[:, 0]])), shape=(n, n))
     A.data[:] = 1.0
     return A
+
+
+def graph_levels(graph, root):
+    """Unweighted graph distances (n,) int64 of the vertices of the adjacency ``graph`` (n, n)
+    from ``root``, 0 for vertices it does not reach (and for an empty graph)."""
+    if graph.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    distance = shortest_path(graph, unweighted=True, indices=root)
+    return np.where(np.isfinite(distance), distance, 0).astype(np.int64)
 
 
 def component_labels(n, F):
