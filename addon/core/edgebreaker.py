@@ -29,30 +29,11 @@ from array import array
 
 import numpy as np
 
-from .topology import component_labels, vertex_fan_counts
+from .topology import component_labels, opposite_corners, vertex_fan_counts
 
 C, L, R, E, S = range(5)
 SYMBOLS = "CLRES"
 _WEIGHT = np.array([-1, 1, 1, 3, -1])  # the loop length a run of symbols closes, summed
-
-
-def opposite_corners(F, n):
-    """For each corner ``3t + i`` of ``F`` (m, 3), the corner across the edge it faces, (3m,);
-    None unless every directed edge occurs once and has its reverse (closed, edge-manifold,
-    consistently oriented)."""
-    m = len(F)
-    corner = np.arange(3 * m)
-    t, i = corner // 3, corner % 3
-    tail, head = F[t, (i + 1) % 3], F[t, (i + 2) % 3]
-    key = tail * n + head
-    by_key = np.argsort(key, kind="stable")
-    sorted_keys = key[by_key]
-    if m == 0 or (np.diff(sorted_keys) == 0).any():
-        return None
-    at = np.minimum(np.searchsorted(sorted_keys, head * n + tail), 3 * m - 1)
-    if (sorted_keys[at] != head * n + tail).any():
-        return None
-    return by_key[at]
 
 
 def _is_walkable(F, n):

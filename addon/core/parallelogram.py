@@ -15,7 +15,7 @@ its intra quarter step: 5.1 KB where the image and vertex residuals took 8.0.
 
 import numpy as np
 
-from .topology import graph_levels, vertex_adjacency
+from .topology import graph_levels, opposite_corners, vertex_adjacency
 
 MAX_MAGNITUDE = 2 ** 36  # |position| and |residual|: sums over 2²² neighbours of 3 of them stay in int64
 
@@ -28,7 +28,9 @@ class ParallelogramPredictor:
         graph = vertex_adjacency(n, F)
         level = graph_levels(graph, 0)
         self.levels = int(level.max(initial=0))
-        v, a, b, c = _corners_across(F, n)
+        v, a, b = F.ravel(), F[:, [1, 2, 0]].ravel(), F[:, [2, 0, 1]].ravel()  # a face's corners after v
+        across = opposite_corners(F, n, partial=True)
+        c = np.where(across >= 0, v[np.maximum(across, 0)], -1)  # the corner across edge ab (−1: none)
         below = lambda u: (u >= 0) & (level[np.maximum(u, 0)] < level[v])  # noqa: E731
         early = np.zeros(n, dtype=bool)
         early[v[below(a) & below(b) & below(c)]] = True
@@ -90,14 +92,3 @@ class _Links:
         picked = np.repeat(self.first[vertices[rows]] - np.cumsum(count) + count, count) + np.arange(count.sum())
         return rows, self.ends[picked], np.cumsum(count) - count, count
 
-
-def _corners_across(F, n):
-    """For each corner ``v`` of each face, the face's other corners ``a``, ``b`` (in its order
-    after ``v``) and the corner ``c`` across the edge ``ab`` in the face sharing it (−1: none)."""
-    v, a, b = F.ravel(), F[:, [1, 2, 0]].ravel(), F[:, [2, 0, 1]].ravel()
-    key = a * n + b
-    order = np.argsort(key, kind="stable")
-    twin = np.minimum(np.searchsorted(key[order], b * n + a), max(len(key) - 1, 0))
-    found = key[order][twin] == b * n + a if len(key) else np.zeros(0, dtype=bool)
-    c = np.where(found, v[order][twin], -1) if len(key) else np.zeros(0, dtype=np.int64)
-    return v, a, b, c

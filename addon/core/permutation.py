@@ -3,8 +3,8 @@
 A mesh whose file order is random (the cactus) sends the order its connectivity walk visits
 the vertices in as a permutation with no structure to exploit; index differences packed with
 LZMA take 8.0 KB for the cactus's 5,261 vertices, the least any coder needs is 7.2 KB
-(log₂ 5261! bits). The Lehmer code gets there: digit ``d_i`` is the rank of value ``i`` among
-the values not yet used, in ``[0, n − i)``, and the digits are one mixed-radix integer
+(log₂ 5261! bits). The Lehmer code gets there: digit ``d_i`` is the rank of the order's ``i``-th value
+among the values not yet used, in ``[0, n − i)``, and the digits are one mixed-radix integer
 ``N = ((d₀·(n − 1) + d₁)·(n − 2) + d₂)…`` below ``n!``. Both directions are Python loops over
 the values (a Fenwick tree of the unused ones) and big-integer arithmetic quadratic in ``n``,
 so only permutations of at most ``MAX_VALUES`` are coded this way (5,261: 33 ms to decode;

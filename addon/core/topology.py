@@ -66,6 +66,31 @@ def edge_table(F):
     )
 
 
+def opposite_corners(F, n, partial=False):
+    """For each corner ``3t + i`` of ``F`` (m, 3), the corner across the edge it faces, (3m,).
+
+    None unless every directed edge occurs once and has its reverse (closed, edge-manifold,
+    consistently oriented); with ``partial``, −1 for a corner whose edge has no reverse instead
+    (open meshes, and a decoder's faces, which nothing vouches for; a directed edge that occurs
+    twice pairs with the first of its reverses)."""
+    m = len(F)
+    if m == 0:
+        return np.zeros(0, dtype=np.int64) if partial else None
+    corner = np.arange(3 * m)
+    t, i = corner // 3, corner % 3
+    tail, head = F[t, (i + 1) % 3], F[t, (i + 2) % 3]
+    key = tail * n + head
+    by_key = np.argsort(key, kind="stable")
+    sorted_keys = key[by_key]
+    if not partial and (np.diff(sorted_keys) == 0).any():
+        return None
+    at = np.minimum(np.searchsorted(sorted_keys, head * n + tail), 3 * m - 1)
+    found = sorted_keys[at] == head * n + tail
+    if partial:
+        return np.where(found, by_key[at], -1)
+    return by_key[at] if found.all() else None
+
+
 def vertex_adjacency(n, F):
     """Vertex adjacency of ``F`` (m, 3) over ``n`` vertices: (n, n) CSR, 1.0 for each pair of
     vertices sharing an edge (once, whichever faces share it), indices sorted."""

@@ -56,3 +56,27 @@ def test_vertex_adjacency_counts_each_shared_edge_once():
     expected = np.ones((4, 4)) - np.eye(4)
     assert np.array_equal(A.toarray()[:4, :4], expected)
     assert A[4].nnz == 0 and A.has_sorted_indices
+
+
+def test_opposite_corners_pair_each_edge_with_its_reverse():
+    V, F = shapes.tetrahedron()
+    O = topology.opposite_corners(F, len(V))
+    corners = np.arange(3 * len(F))
+    assert np.array_equal(O[O], corners)  # across and back
+    tail, head = F.ravel()[corners // 3 * 3 + (corners + 1) % 3], F.ravel()[corners // 3 * 3 + (corners + 2) % 3]
+    assert np.array_equal(tail[O], head) and np.array_equal(head[O], tail)
+
+
+def test_opposite_corners_of_an_open_or_flipped_mesh():
+    V, F = shapes.tetrahedron()
+    open_F = F[1:]  # the three corners of the missing face's edges have nothing across
+    assert topology.opposite_corners(open_F, len(V)) is None
+    partial = topology.opposite_corners(open_F, len(V), partial=True)
+    assert np.count_nonzero(partial == -1) == 3
+    paired = partial >= 0
+    assert np.array_equal(partial[partial[paired]], np.flatnonzero(paired))
+    flipped = F.copy()
+    flipped[0] = flipped[0, ::-1]  # three directed edges now occur twice
+    assert topology.opposite_corners(flipped, len(V)) is None
+    assert topology.opposite_corners(F[:0], len(V)) is None
+    assert topology.opposite_corners(F[:0], len(V), partial=True).shape == (0,)
