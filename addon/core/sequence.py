@@ -73,7 +73,7 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     mesh_bytes = encoded.mesh_bytes
     layers = [{"layer": info.index, "intra": info.intra, "image_layer": bool(info.image_ratio), "bytes": info.bytes,
                "bpv": 8.0 * info.bytes / n, "psnr": layer_psnr, "model_coded": info.model,
-               "handle_predicted": info.handle_predicted}
+               "handle_predicted": info.handle_predicted, "handle_interpolated": info.interpolated}
               for info, layer_psnr in zip(encoded.layers, errors["psnr_per_layer"])]
     report = {"layers_count": T, "vertices": n, "size": encoder.size, "mode": encoded.header.mode,
               "key_interval": encoded.header.key_interval, "step": encoded.header.step,

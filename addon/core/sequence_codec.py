@@ -44,7 +44,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
-from . import compress, huffman, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
+from . import compress, handle_interpolation, huffman, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
 from .bake import readback_matrix_uv
 from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
@@ -67,7 +67,8 @@ HANDLE_FRACTIONS = (0.01, 0.02, 0.04, 0.08)  # what rate control tries: finer st
 MIN_HANDLES, MAX_HANDLES = 16, 4096
 PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
 HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
-HANDLE_PATIENCE = 3  # a group's layers stop trying handles after this many trials in a row lost
+HANDLE_PATIENCE = 3  # a group's layers stop trying a handle prediction after this many trials in a row it lost
+HANDLE_KINDS = ("edited", "interpolated")  # the handle predictions a layer tries
 HANDLE_GROUP_BYTES_PER_VERTEX = 0.1  # what a group's handle trials must save before it starts (the decoder's factorization)
 KEY_STEP_RATIO = 0.25  # an inter stream's intra layers in quarter steps: every later layer inherits their error
 COEFFICIENT_STEP_RATIO = 0.125  # a predictor coefficient's rounding moves the prediction ≤ 1/16 step RMS per column
@@ -76,8 +77,9 @@ STEP_SAMPLE = 1024  # vertices (about) whose RMS sets the coefficient steps
 _QUANTIZED_COEFFICIENTS = 10  # the first format version whose predictor coefficients are integers, not f32
 SMOOTHING = 4  # neighbour-averaging passes over the predictor's layer differences (0: none, as in version 4)
 MAX_SMOOTHING = 64
-_INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED, _POSITIONS = 1, 2, 4, 8, 16, 32  # layer flags
+_INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED, _POSITIONS, _INTERPOLATED = 1, 2, 4, 8, 16, 32, 64  # layer flags
 _PREDICTED_POSITIONS = 11  # the first format version whose intra layers may send predicted positions
+_INTERPOLATED_HANDLES = 12  # the first whose handle layers may interpolate their offsets instead of editing
 
 
 def _dead_zone(x, zone):
@@ -133,7 +135,8 @@ class LayerInfo:
     bytes: int  # bytes of this layer's chunk
     end: int  # stream prefix length through this layer
     model: bool = False  # stored as the handle edit that made it
-    handle_predicted: bool = False  # predicted by Laplacian editing onto handles
+    handle_predicted: bool = False  # predicted from handle offsets (by Laplacian editing, or interpolated)
+    interpolated: bool = False  # the linear prediction plus the offsets' interpolating field
 
 
 @dataclass
@@ -455,16 +458,43 @@ def solve_budget_problem(n, models, edited_groups):
 
 
 class _HandlePredictor:
-    """Laplacian-editing predictions from handle offsets, with the factorized editor of the
-    current group (layers come group by group, so an earlier group's is dropped). ``editors``:
-    a dict the factorizations are kept in, by handles and rest layer, for an encode's two
-    passes (with and without image layers) to share: their intra layers are the same when they
-    send predicted positions."""
+    """Predictions from handle offsets, by Laplacian editing or interpolation, with the
+    factorized editor and the interpolation system of the current group (layers come group by
+    group, so an earlier group's are dropped). ``cache``: a dict they are kept in, by kind,
+    handles and rest layer, for an encode's two passes (with and without image layers) to
+    share: their intra layers are the same when they send predicted positions."""
 
-    def __init__(self, handles, faces, editors=None):
+    def __init__(self, handles, faces, cache=None):
         self.handles, self.faces = handles, faces
         self.group, self.editor = None, None
-        self.editors = {} if editors is None else editors
+        self.cache = {} if cache is None else cache
+
+    def _kept(self, kind, rest, make):
+        """The cached ``make()`` of ``kind`` for ``rest``; one per kind, plus the last one made
+        (which may be the other pass's)."""
+        key = (kind, self.handles.tobytes(), rest.tobytes())
+        if key not in self.cache:
+            for old in [old for old in self.cache if old[0] == kind][:-1]:
+                del self.cache[old]
+            self.cache[key] = make()
+        return self.cache[key]
+
+    def interpolation(self, group, rest, strict=False):
+        """The :class:`handle_interpolation.HandleInterpolation` of ``group``, whose rest layer
+        is ``rest`` (n, 3); ValueError when there is none."""
+        def make():
+            try:
+                return handle_interpolation.HandleInterpolation(rest, self.handles, strict)
+            except ValueError as error:
+                return error
+        made = self._kept("interpolation strict" if strict else "interpolation", np.asarray(rest), make)
+        if isinstance(made, ValueError):
+            raise made
+        return made
+
+    def interpolate(self, group, rest, linear, offsets, step):
+        """``linear`` (n, 3) plus the field interpolating ``offsets · step`` at the handles."""
+        return linear + self.interpolation(group, rest).field(offsets * step)
 
     def prepare(self, group, rest):
         """Start factorizing the editor of ``group``, whose rest layer is ``rest`` (n, 3), on a
@@ -472,12 +502,7 @@ class _HandlePredictor:
         the 0.18-s factorization hides behind the coding of the layers before its one trial)."""
         self.group = group
         rest = np.array(rest, dtype=np.float64)
-        key = (self.handles.tobytes(), rest.tobytes())
-        if key not in self.editors:
-            for old in list(self.editors)[:-1]:  # the last one may be the other pass's
-                del self.editors[old]
-            self.editors[key] = in_background(LaplacianEditor, rest, self.faces, self.handles)
-        self.editor = self.editors[key]
+        self.editor = self._kept("editor", rest, lambda: in_background(LaplacianEditor, rest, self.faces, self.handles))
 
     def predict(self, group, rest, linear, offsets, step):
         """``rest`` (n, 3) deformed so the handles sit at ``linear[handles] + offsets · step``.
@@ -540,12 +565,12 @@ class SequenceEncoder:
         Keyword options are those of :meth:`_encode`.
         """
         positions_bits = 8 * (len(self.mesh_payload) - len(self.bare_mesh_payload))
-        editors = {}  # both passes' handle predictions share their factorizations
+        shared = {}  # both passes' handle predictions share their factorizations and interpolations
         encoded, saved_bits = self._encode(frames, step, image_ratios=image_ratios,
-                                           give_up_below=positions_bits if image_ratios else 0, editors=editors,
+                                           give_up_below=positions_bits if image_ratios else 0, shared=shared,
                                            **options)
         if encoded is None or (any(info.image_ratio for info in encoded.layers) and saved_bits < positions_bits):
-            plain, _ = self._encode(frames, step, image_ratios=(), editors=editors, **options)
+            plain, _ = self._encode(frames, step, image_ratios=(), shared=shared, **options)
             if encoded is None or len(plain.data) < len(encoded.data):
                 plain.dropped_images = True
                 return plain
@@ -553,23 +578,24 @@ class SequenceEncoder:
 
     def _encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
                 image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None,
-                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING, give_up_below=0, editors=None):
+                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING, give_up_below=0, shared=None):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``: ``(EncodedSequence, the bits
         its image layers saved by the entropy estimate)``; ``(None, those bits)`` once, from the
         third layer on, twice their rate so far over every layer stays below ``give_up_below``.
-        ``editors``: the handle predictor's factorizations (see :class:`_HandlePredictor`).
+        ``shared``: the handle predictor's cache (see :class:`_HandlePredictor`).
 
         ``smoothing``: neighbour-averaging passes over the differences an inter layer is
         predicted from (0: the raw decoded layers, as format version 4 predicts).
 
         ``handle_fraction``: handles per vertex offered to inter layers that a linear prediction
-        misses by more than a quarter step (0: never); a layer uses them only when that is cheaper,
-        and a group only once its trials have saved ``HANDLE_GROUP_BYTES_PER_VERTEX`` bytes a
-        vertex (its decoder then factorizes the group's editing system: 0.25 s on the armadillo,
-        its 20 layers' decoding 0.11 → 0.36 s, for 1.2 % fewer bytes), and a group stops offering them after
-        ``HANDLE_PATIENCE`` layers in a row did not (an elastic motion, which edits of the group's
-        rest layer do not follow: the cow's encode 3.2× the time without handles for 1 % fewer
-        bytes otherwise).
+        misses by more than a quarter step (0: never), which try both handle predictions
+        (``HANDLE_KINDS``) and keep the cheapest coding. Edited layers start only once a group's
+        editing trials have saved ``HANDLE_GROUP_BYTES_PER_VERTEX`` bytes a vertex (its decoder
+        then factorizes the group's editing system: 0.17 s on the armadillo); interpolated ones
+        cost a decoder milliseconds. A group stops trying a kind after ``HANDLE_PATIENCE``
+        layers in a row where it was not the cheapest (editing an elastic motion, which edits of
+        the group's rest layer do not follow: the cow's encode took 3.2× the time without
+        handles otherwise).
 
         ``models``: {layer: model_layers.DeformModel} for layers stored as the handle edit that
         made them (their rows of ``frames`` are only used to measure them). ``progress(fraction,
@@ -599,8 +625,9 @@ class SequenceEncoder:
         if too_costly:
             raise ValueError(too_costly)
         handles = choose_handles(frames[0], handle_fraction) if mode == "inter" else None
-        predictor = _HandlePredictor(handles, self.faces, editors) if handles is not None else None
+        predictor = _HandlePredictor(handles, self.faces, shared) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
+        interpolated = 0  # layers predicted by interpolated handle offsets
         losing = {}  # group → its handle trials lost in a row
         unpaid = {}  # group → what its trials saved, towards the decoder's factorization
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
@@ -635,59 +662,92 @@ class SequenceEncoder:
                     smoothed=smoothed)
                 if predictor is not None and intra and k + 1 < len(frames) and not _is_intra(k + 1, header):
                     predictor.prepare(k, decoded[k])  # the group's inter layers may try handles
-                if (predictor is not None and not intra and group not in uneditable
-                        and losing.get(group, 0) < HANDLE_PATIENCE
-                        and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step
-                        and solve_budget_problem(n, models.values(), edited + [group]) is None):
-                    try:
-                        trial = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
-                                                        target, step, image_ratios, smoothed)
-                    except (ValueError, RuntimeError):  # collapsed triangles in the group's rest layer
+                tries = [] if predictor is None or intra else [
+                    kind for kind in HANDLE_KINDS if losing.get((group, kind), 0) < HANDLE_PATIENCE]
+                if tries and np.sqrt(np.mean((target - prediction) ** 2)) > 0.25 * step:
+                    editable = ("edited" in tries and group not in uneditable
+                                and solve_budget_problem(n, models.values(), edited + [group]) is None)
+                    interpolable = ("interpolated" in tries and handle_interpolation.size_problem(
+                        n, len(handles), interpolated + 1) is None)
+                    trials = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
+                                                     target, step, image_ratios, smoothed, editable, interpolable)
+                    if editable and trials["edited"] is None:  # collapsed triangles in the group's rest layer
                         uneditable.add(group)
-                    else:
-                        # a group's handle layers start once its trials have saved what the
-                        # decoder's factorization for them is worth
-                        saving = len(payload) - len(trial[0])
-                        if saving <= 0:
-                            losing[group] = losing.get(group, 0) + 1
+                    savings = {kind: len(payload) - len(trial[0]) for kind, trial in trials.items() if trial}
+                    best = max(savings, key=savings.get) if max(savings.values(), default=0) > 0 else None
+                    for kind in tries:  # a kind that is not the best this many times in a row stops
+                        losing[group, kind] = 0 if kind == best else losing.get((group, kind), 0) + 1
+                    # a group's edited layers start once its trials have saved what the decoder's
+                    # factorization for them is worth; interpolated ones cost it no factorization
+                    if savings.get("edited", 0) > 0:
+                        unpaid[group] = unpaid.get(group, 0) + savings["edited"]
+                    if best == "edited" and not (group in edited or unpaid[group] > HANDLE_GROUP_BYTES_PER_VERTEX * n):
+                        best = "interpolated" if savings.get("interpolated", 0) > 0 else None
+                    if best is not None:
+                        payload, decoded[k], ratio, saved = trials[best]
+                        if best == "edited":
+                            edited.append(group)
                         else:
-                            losing[group] = 0
-                            unpaid[group] = unpaid.get(group, 0) + saving
-                            if group in edited or unpaid[group] > HANDLE_GROUP_BYTES_PER_VERTEX * n:
-                                payload, decoded[k], ratio, saved = trial
-                                edited.append(group)
+                            interpolated += 1
                 saved_bits += saved
                 if give_up_below and k >= 2 and 2 * saved_bits * len(frames) < give_up_below * (k + 1):
                     return None, saved_bits
                 data += owv_stream.chunk("FRAM", payload)
                 infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data),
-                                       handle_predicted=bool(payload[4] & _HANDLES)))
+                                       handle_predicted=bool(payload[4] & _HANDLES),
+                                       interpolated=bool(payload[4] & _INTERPOLATED)))
             if progress:
                 progress((k + 1) / len(frames), f"layer {k + 1} of {len(frames)}")
         head = bytearray(owv_stream.header_bytes() + owv_stream.chunk("SEQH", _header_payload(header)))
         imaged = any(info.image_ratio for info in infos)
         mesh = owv_stream.chunk("MESH", self.mesh_payload if imaged else self.bare_mesh_payload)
         head += mesh
-        handle_chunk = owv_stream.chunk("HNDL", model_layers.pack_indices(handles)) if edited else b""
+        handle_chunk = owv_stream.chunk("HNDL", model_layers.pack_indices(handles)) if edited or interpolated else b""
         head += handle_chunk
         for info in infos:
             info.end += len(head)
         return EncodedSequence(bytes(head + data), header, infos, decoded, len(mesh), len(handle_chunk),
-                               len(handles) if edited else 0), saved_bits
+                               len(handles) if handle_chunk else 0), saved_bits
 
     def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios,
-                           smoothed):
-        """Layer ``k`` coded on a handle prediction: the handles' offsets from the ``linear``
-        prediction in ``HANDLE_STEP_RATIO`` steps, then the residual as usual."""
-        handles = predictor.handles
+                           smoothed, editable=True, interpolable=True):
+        """Layer ``k`` coded on each handle prediction: ``{"edited": …, "interpolated": …}``, each
+        what :meth:`_code_residual` returns, or None where that prediction is not available.
+
+        Edited: the handles' offsets from the ``linear`` prediction in ``HANDLE_STEP_RATIO``
+        steps, and the group's rest layer edited onto them (``editable``: whether to try; None
+        also when the rest layer cannot be edited). Interpolated (``interpolable``: whether to
+        try): the offsets whose interpolating field best fits what the linear prediction
+        misses, in least squares, and the linear prediction plus that field (None past the
+        interpolation's bounds, or for handles it cannot interpolate)."""
         handle_step = step * HANDLE_STEP_RATIO
-        offsets = np.rint((target[handles] - linear[handles]) / handle_step).astype(np.int64)
-        edit = predictor.predict(group, rest, linear, offsets, handle_step)
-        return self._code_residual(k, False, coefficients, edit, target, step, image_ratios, offsets,
-                                   smoothed=smoothed)
+        trials = {"edited": None, "interpolated": None}
+        if editable:
+            handles = predictor.handles
+            offsets = np.rint((target[handles] - linear[handles]) / handle_step).astype(np.int64)
+            try:
+                edit = predictor.predict(group, rest, linear, offsets, handle_step)
+            except (ValueError, RuntimeError):  # collapsed triangles in the group's rest layer
+                pass
+            else:
+                trials["edited"] = self._code_residual(k, False, coefficients, edit, target, step, image_ratios,
+                                                       offsets, smoothed=smoothed)
+        if not interpolable:
+            return trials
+        try:
+            interpolation = predictor.interpolation(group, rest, strict=True)
+        except ValueError:
+            return trials
+        offsets = np.rint(interpolation.fit(target - linear) / handle_step)
+        if np.abs(offsets).max(initial=0) < 2 ** 31:
+            offsets = offsets.astype(np.int64)
+            field = linear + interpolation.field(offsets * handle_step)
+            trials["interpolated"] = self._code_residual(k, False, coefficients, field, target, step, image_ratios,
+                                                         offsets, smoothed=smoothed, interpolated=True)
+        return trials
 
     def _code_residual(self, k, intra, coefficients, prediction, target, step, image_ratios, offsets=None,
-                       fine=False, smoothed=False):
+                       fine=False, smoothed=False, interpolated=False):
         """The cheapest of: vertex residual only, or an image layer at each ratio plus the rest.
 
         Candidates are ranked by an entropy estimate, so only the chosen one is packed; an intra
@@ -696,7 +756,8 @@ class SequenceEncoder:
         saved.
         ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
         at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers); ``smoothed``: the predictor
-        combines smoothed references (:func:`_differences`).
+        combines smoothed references (:func:`_differences`); ``interpolated``: ``offsets`` are
+        interpolated, not edited onto.
         """
         step = step * KEY_STEP_RATIO if fine else step
         residual = target - prediction
@@ -716,7 +777,7 @@ class SequenceEncoder:
             candidates.append((bits, ratio, (image_step, q, approximation), qv))
         bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
-                 | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0))
+                 | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0) | (_INTERPOLATED if interpolated else 0))
         payload = struct.pack("<IBB", k, flags, coefficients.shape[1])
         if coefficients.size:  # one column's three channels after another
             payload += _pack_ints(coefficients.T)
@@ -933,7 +994,8 @@ def decode_sequence(data, progress=None):
     if not frame_chunks:
         raise OwvError("sequence stream holds no layer")
     model_coded = {}  # every model is read and its cost bounded before any layer is decoded
-    edited = []  # the group of each handle-predicted layer
+    edited = []  # the group of each layer predicted by Laplacian editing
+    interpolated = 0  # layers that interpolate their handle offsets
     for k, (kind, payload, _) in enumerate(frame_chunks):
         if kind == "MODL":
             model = model_layers.read(payload, k, n, model_coded, version)
@@ -944,8 +1006,12 @@ def decode_sequence(data, progress=None):
             if predictor is None or _is_intra(k, header):
                 raise OwvError(f"layer {k} asks for a handle prediction the stream cannot give "
                                "(an intra layer, or no HNDL chunk)")
-            edited.append(_reference_indices(k, header)[0])
-    too_costly = solve_budget_problem(n, model_coded.values(), edited)
+            if version >= _INTERPOLATED_HANDLES and payload[4] & _INTERPOLATED:
+                interpolated += 1
+            else:
+                edited.append(_reference_indices(k, header)[0])
+    too_costly = solve_budget_problem(n, model_coded.values(), edited) or (
+        interpolated and handle_interpolation.size_problem(n, len(predictor.handles), interpolated))
     if too_costly:
         raise OwvError(too_costly)
     R = readback_matrix_uv(uv, header.size) if uv is not None else None  # None: no layer has an image part
@@ -1002,10 +1068,12 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         raise OwvError(f"layer chunk {k} says it is layer {index} (chunks out of order)")
     intra = bool(flags & _INTRA)
     smoothed = bool(flags & _SMOOTHED)
-    known = _INTRA | _IMAGE | _HANDLES | _FINE | _SMOOTHED | (_POSITIONS if version >= _PREDICTED_POSITIONS else 0)
+    known = (_INTRA | _IMAGE | _HANDLES | _FINE | _SMOOTHED | (_POSITIONS if version >= _PREDICTED_POSITIONS else 0)
+             | (_INTERPOLATED if version >= _INTERPOLATED_HANDLES else 0))
     if (intra != bool(_is_intra(k, header)) or flags & ~known
             or bool(flags & _FINE) != (intra and header.mode == "inter") or (smoothed and (intra or smoother is None))
-            or (flags & _POSITIONS and (flags & (_IMAGE | _HANDLES) or not intra))):
+            or (flags & _POSITIONS and (flags & (_IMAGE | _HANDLES) or not intra))
+            or (flags & _INTERPOLATED and not flags & _HANDLES)):
         raise OwvError(f"layer {k} has flags {flags}, which this stream's mode does not allow")
     refs = [] if intra else _reference_indices(k, header, model_coded)
     if p != (0 if intra else len(refs) + 3 + smoothed):
@@ -1035,8 +1103,9 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
          else _apply_predictor(refs, frames, coefficients, used))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
         offsets = _unpack_ints(r, 3 * len(predictor.handles), huffman_blocks).reshape(-1, 3)
+        predict = predictor.interpolate if flags & _INTERPOLATED else predictor.predict
         try:
-            V = predictor.predict(refs[0], frames[refs[0]], V, offsets, header.step * HANDLE_STEP_RATIO)
+            V = predict(refs[0], frames[refs[0]], V, offsets, header.step * HANDLE_STEP_RATIO)
         except (ValueError, RuntimeError) as error:
             raise OwvError(f"layer {k} cannot be handle-predicted: {error}") from None
     if flags & _IMAGE:

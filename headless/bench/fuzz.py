@@ -82,6 +82,18 @@ def positions_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-3, handle_fraction=0.0).data
 
 
+def interpolated_stream():
+    """Five layers of the 642-vertex sphere squashed and twisted a little more each time, with
+    10 % handles: layers 2–4 interpolate their handle offsets (flag 64), layer 1 is edited."""
+    S, F = icosphere(3)  # a unit sphere of 642 vertices
+    frames = []
+    for k in range(5):
+        angle = 0.15 * k * S[:, 2]
+        x, y = np.cos(angle) * S[:, 0] - np.sin(angle) * S[:, 1], np.sin(angle) * S[:, 0] + np.cos(angle) * S[:, 1]
+        frames.append(np.column_stack([x * (1 + 0.05 * k), y, S[:, 2] * (1 - 0.04 * k)]))
+    return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 3e-4, handle_fraction=0.1).data
+
+
 def network_stream():
     """Four layers of the 642-vertex sphere, layers 1–3 model-coded as one handle edit that
     bends its caps sideways: the first ``MODL`` chunk carries a trained wavelet network."""
@@ -162,6 +174,7 @@ def run(args):
              ("handle-predicted sequence", bending_stream(), decode_sequence, "SEQH", total // 5),  # Laplacian solves
              ("Huffman-coded sequence", triples_stream(), decode_sequence, "SEQH", total // 2),
              ("predicted-position sequence", positions_stream(), decode_sequence, "SEQH", total // 2),
+             ("interpolated-handle sequence", interpolated_stream(), decode_sequence, "SEQH", total // 5),
              ("wavelet-network sequence", network_stream(), decode_sequence, "SEQH", total // 10))
     for name, data, decode, header, count in seeds:
         rng = np.random.default_rng(12_345)

@@ -62,6 +62,7 @@ def ours_at(encoder, frames, psnr, mode="inter", **options):
             "bpvf_without_mesh": report["bpvf_without_mesh"], "psnr": report["psnr"], "kg_error": report["kg_error"],
             "image_layers": sum(layer["image_layer"] for layer in report["layers"]),
             "handle_layers": sum(layer["handle_predicted"] for layer in report["layers"]),
+            "interpolated_layers": sum(layer["handle_interpolated"] for layer in report["layers"]),
             "handle_percent": 100 * report["handles"] / frames.shape[1]}
 
 
@@ -71,7 +72,7 @@ def handle_rows(encoder, frames, name, peer, default):
     target = default["psnr_target"]
     one_share = ours_at(encoder, frames, target, handle_fractions=(sequence_codec.HANDLE_FRACTION,))
     linear = ours_at(encoder, frames, target, handle_fractions=(0.0,))
-    return [[name, peer, label, p["bpvf"], p["bpvf_without_mesh"], p["psnr"], p["handle_layers"]]
+    return [[name, peer, label, p["bpvf"], p["bpvf_without_mesh"], p["psnr"], p["handle_layers"], p["interpolated_layers"]]
             for label, p in ((f"on (chose {default['handle_percent']:.1f} % of 1–8 %)", default), ("on (1 %)", one_share),
                              ("off", linear))]
 
@@ -116,7 +117,8 @@ def speed_rows(args):
             sequence_codec.decode_sequence(encoded.data)
             decode = max(decode, len(frames) / (time.perf_counter() - started))
         handle_layers = sum(layer.handle_predicted for layer in encoded.layers)
-        rows.append(["257²", len(V), label, handle_layers, len(encoded.data), encode, "≥ 20", decode, "≥ 100",
+        interpolated = sum(layer.interpolated for layer in encoded.layers)
+        rows.append(["257²", len(V), label, handle_layers, interpolated, len(encoded.data), encode, "≥ 20", decode, "≥ 100",
                      "yes" if encode >= 20 and decode >= 100 else "no"])
     return rows
 
@@ -166,12 +168,12 @@ def run(args):
                    "rows": summary})
     tables.append({"title": "Handle prediction: the default handle shares, 1 % only, and off (rate control at a peer's psnr)",
                    "columns": ["sequence", "at the psnr of", "handle prediction", "bpvf", "bpvf w/o mesh chunk",
-                               "psnr (dB)", "handle-predicted layers"], "rows": handles})
+                               "psnr (dB)", "handle-predicted layers", "of which interpolated"], "rows": handles})
     path = plot(curves, os.path.join(args.plots, "sequence_rd.png"))
     if path:
         print(f"plot: {path}")
     tables.append({"title": "Speed after the one-time parameterization (armadillo, 14,587 vertices, bent over 20 layers, 60 dB step, best of 3)",
-                   "columns": ["image", "vertices", "handle prediction", "handle-predicted layers", "bytes",
+                   "columns": ["image", "vertices", "handle prediction", "handle-predicted layers", "of which interpolated", "bytes",
                                "encode layers/s", "goal", "decode layers/s", "goal", "met"],
                    "rows": speed_rows(args)})
     return tables

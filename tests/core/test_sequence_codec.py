@@ -689,9 +689,10 @@ def bending(sphere):
     return np.stack(frames)
 
 
-def test_bending_poses_are_predicted_from_handles(bending, encoder):
+def test_bending_poses_are_predicted_from_handles(bending, encoder, monkeypatch):
     from addon.core import owv_stream
 
+    monkeypatch.setattr(sc, "HANDLE_KINDS", ("edited",))
     step = 1e-3
     with_handles = encoder.encode(bending, step)
     linear_only = encoder.encode(bending, step, handle_fraction=0.0)
@@ -711,6 +712,7 @@ def test_bending_poses_are_predicted_from_handles(bending, encoder):
 
 def test_a_group_starts_handle_prediction_once_its_trials_pay_for_the_decoders_factorization(bending, encoder,
                                                                                            monkeypatch):
+    monkeypatch.setattr(sc, "HANDLE_KINDS", ("edited",))  # interpolation pays no price
     step, n = 1e-3, bending.shape[1]
     linear, _ = encoder._encode(bending, step, handle_fraction=0.0)  # the layers' own choices of image layers
     monkeypatch.setattr(sc, "HANDLE_GROUP_BYTES_PER_VERTEX", 0.0)
@@ -752,6 +754,7 @@ def test_a_group_stops_trying_handles_after_losing_in_a_row(sphere, encoder, mon
 def test_forged_handle_streams_are_refused(bending, encoder, monkeypatch):
     from addon.core import model_layers
 
+    monkeypatch.setattr(sc, "HANDLE_KINDS", ("edited",))
     data = encoder.encode(bending, 1e-3).data
     assert sc.decode_sequence(_rebuilt(data, lambda kind, body: (kind, body))).frames.shape == bending.shape
     with pytest.raises(OwvError, match="no HNDL chunk"):
@@ -862,5 +865,46 @@ def test_a_rest_layer_the_editor_refuses_is_coded_without_handles(bending, encod
 
     monkeypatch.setattr(sc, "LaplacianEditor", refuse)
     encoded = encoder.encode(bending, 1e-3)
+    assert all(layer.interpolated for layer in encoded.layers if layer.handle_predicted)  # no layer edited
+    monkeypatch.setattr(sc, "HANDLE_KINDS", ("edited",))
+    encoded = encoder.encode(bending, 1e-3)
     assert not any(layer.handle_predicted for layer in encoded.layers)
     assert encoded.data == encoder.encode(bending, 1e-3, handle_fraction=0.0).data
+
+
+def test_an_elastic_motion_interpolates_its_handle_offsets(sphere, encoder, monkeypatch):
+    """The wobble is no edit of the rest pose, but what its linear prediction misses is smooth:
+    its layers take the interpolated offsets, which a decoder applies without a factorization."""
+    frames = wobble(sphere[0], layers=5)
+    encoded = encoder.encode(frames, 3e-4, handle_fraction=0.1)
+    interpolated = [layer.index for layer in encoded.layers if layer.interpolated]
+    assert interpolated and all(encoded.layers[k].handle_predicted for k in interpolated)
+    flags = [body[4] for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
+    assert all(flags[k] & 64 and flags[k] & 4 for k in interpolated)
+    monkeypatch.setattr(sc, "HANDLE_KINDS", ("edited",))
+    assert len(encoded.data) < len(encoder.encode(frames, 3e-4, handle_fraction=0.1).data)
+    monkeypatch.setattr(sc, "HANDLE_KINDS", ("interpolated",))
+    interpolated_only = encoder.encode(frames, 3e-4, handle_fraction=0.1)
+    assert sum(layer.interpolated for layer in interpolated_only.layers) >= len(interpolated)
+    monkeypatch.setattr(sc, "LaplacianEditor", lambda *args: pytest.fail("an interpolated layer factorized"))
+    np.testing.assert_array_equal(sc.decode_sequence(interpolated_only.data).frames, interpolated_only.decoded)
+    assert np.abs(interpolated_only.decoded - frames).max() <= sc.DEAD_ZONE * 3e-4 + 1e-12
+
+
+def test_forged_interpolated_layers_are_refused(sphere, encoder, monkeypatch):
+    from addon.core import handle_interpolation
+
+    frames = wobble(sphere[0], layers=5)
+    data = encoder.encode(frames, 3e-4, handle_fraction=0.1).data
+    k = next(k for k, (kind, body, _) in enumerate(owv_stream.read_chunks(data)[3:]) if body[4] & 64)
+
+    def without_handles_flag(kind, body):
+        if kind == "FRAM" and body[:4] == k.to_bytes(4, "little"):
+            return kind, body[:4] + bytes([body[4] & ~4]) + body[5:]
+        return kind, body
+    with pytest.raises(OwvError, match="flags"):  # 64 goes only with 4
+        sc.decode_sequence(_rebuilt(data, without_handles_flag))
+    monkeypatch.setattr(handle_interpolation, "MAX_WORK", len(sphere[0]))
+    with pytest.raises(OwvError, match="passes the limits"):
+        sc.decode_sequence(data)
+    assert not any(layer.interpolated for layer in encoder.encode(frames, 3e-4, handle_fraction=0.1).layers)

@@ -1,6 +1,6 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format versions 4 to 11 and are never rewritten to
+The files in ``streams/`` were written at format versions 4 to 12 and are never rewritten to
 make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
 steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
 decoder's arithmetic changed, and streams users already have would decode differently. Only a
@@ -23,7 +23,7 @@ from tests.core.test_sequence_codec import bent_caps, wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12"}  # the version 4 files kept their first names
 MODELLED = [version for version in owv_stream.READABLE if version >= 9]  # MODL chunks carry the network
 POSITIONED = [version for version in owv_stream.READABLE if version >= 11]  # intra layers as predicted positions
 
@@ -48,9 +48,12 @@ def positioned(version):
 # layer (6), on smoothed references (22); linear only (0), on smoothed references (16). In the
 # version 6 stream layer 1's vertex residuals are a block of Huffman-coded triples; the version
 # 7 streams' MESH chunks are Edgebreaker walks; the version 8 sequence has no image layer
-# (handles alone: 4, 20), so its MESH chunk sends no unfolded positions.
+# (handles alone: 4, 20), so its MESH chunk sends no unfolded positions; in the version 12 one
+# layers 2-4 interpolate their handle offsets (84 = 64 + 16 + 4) where layer 1 is edited onto them.
 MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
-                8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16], 11: [9, 4, 20, 16, 16]}
+                8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16], 11: [9, 4, 20, 16, 16],
+                12: [9, 4, 84, 84, 84]}
+POSITIONED_FLAGS = {11: [41, 0, 16, 16, 16], 12: [41, 68, 16, 16, 16]}  # 32: intra positions; 68: interpolated
 
 
 def _decoded_still(data):
@@ -107,14 +110,15 @@ def test_a_sequence_stream_with_predicted_positions_decodes_as_it_did(version):
     expected = np.load(f"{positioned(version)}.npz")
     np.testing.assert_allclose(decoded.frames, expected["frames"], rtol=0, atol=1e-9)
     flags = [payload[4] for kind, payload, _ in owv_stream.read_chunks(data) if kind == "FRAM"]
-    assert flags == [41, 0, 16, 16, 16]  # the intra layer's positions predicted across the mesh (32)
+    assert flags == POSITIONED_FLAGS[version]  # the intra layer's positions predicted across the mesh (32)
 
 
 @pytest.mark.parametrize("relabelled, reason", [(5, "integer block of unknown kind 32"),
                                                 (6, "unknown vertex order kind 2"), (7, "unknown position kind 2"),
-                                                (10, "layer 0 has flags 41")])
+                                                (10, "layer 0 has flags 41"), (11, "layer 2 has flags 84")])
 def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_came_later(relabelled, reason):
-    # Huffman blocks came with 6, walked meshes with 7, bare ones with 8, predicted positions with 11
+    # Huffman blocks came with 6, walked meshes with 7, bare ones with 8, predicted positions
+    # with 11, interpolated handle offsets with 12
     source = (positioned if relabelled == 10 else moving)(relabelled + 1).read_bytes()
     data = source[:4] + relabelled.to_bytes(2, "little") + source[6:]  # the CRCs do not cover the version
     with pytest.raises(owv_stream.OwvError, match=reason):

@@ -17,7 +17,8 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 
 STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH"),
            "handles": (fuzz.bending_stream, "SEQH"), "triples": (fuzz.triples_stream, "SEQH"),
-           "network": (fuzz.network_stream, "SEQH"), "positions": (fuzz.positions_stream, "SEQH")}
+           "network": (fuzz.network_stream, "SEQH"), "positions": (fuzz.positions_stream, "SEQH"),
+           "interpolated": (fuzz.interpolated_stream, "SEQH")}
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -102,6 +103,12 @@ def test_sequences_with_predicted_positions_and_a_lehmer_order_are_refused_or_de
     _check_sequence(candidate)
 
 
+@settings(FUZZ, max_examples=150)  # layer 1's decode factorizes: fewer cases
+@given(mutated("interpolated"))
+def test_sequences_with_interpolated_handle_offsets_are_refused_or_decoded(candidate):
+    _check_sequence(candidate)
+
+
 @settings(FUZZ, max_examples=100)  # each decode runs Laplacian solves: fewer cases
 @given(mutated("network"))
 def test_model_coded_sequences_with_a_network_are_refused_or_decoded(candidate):
@@ -119,3 +126,6 @@ def test_the_unmutated_streams_decode():
     chunks = owv_stream.read_chunks(stream("positions"))
     assert chunks[1][1][9] == 3 and chunks[2][1][4] & sequence_codec._POSITIONS  # Lehmer order, predicted positions
     assert len(decode_sequence(stream("positions")).frames) == 4
+    flags = [body[4] for kind, body, _ in owv_stream.read_chunks(stream("interpolated")) if kind == "FRAM"]
+    assert flags[1] & sequence_codec._HANDLES and all(f & sequence_codec._INTERPOLATED for f in flags[2:])
+    assert len(decode_sequence(stream("interpolated")).frames) == 5
