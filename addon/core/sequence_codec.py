@@ -479,8 +479,8 @@ class _HandlePredictor:
             self.cache[key] = make()
         return self.cache[key]
 
-    def interpolation(self, group, rest, strict=False):
-        """The :class:`handle_interpolation.HandleInterpolation` of ``group``, whose rest layer
+    def interpolation(self, rest, strict=False):
+        """The :class:`handle_interpolation.HandleInterpolation` of the group whose rest layer
         is ``rest`` (n, 3); ValueError when there is none."""
         def make():
             try:
@@ -493,8 +493,9 @@ class _HandlePredictor:
         return made
 
     def interpolate(self, group, rest, linear, offsets, step):
-        """``linear`` (n, 3) plus the field interpolating ``offsets · step`` at the handles."""
-        return linear + self.interpolation(group, rest).field(offsets * step)
+        """``linear`` (n, 3) plus the field interpolating ``offsets · step`` at the handles over
+        ``rest`` (``group`` only matches :meth:`predict`'s call)."""
+        return linear + self.interpolation(rest).field(offsets * step)
 
     def prepare(self, group, rest):
         """Start factorizing the editor of ``group``, whose rest layer is ``rest`` (n, 3), on a
@@ -628,7 +629,7 @@ class SequenceEncoder:
         predictor = _HandlePredictor(handles, self.faces, shared) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         interpolated = 0  # layers predicted by interpolated handle offsets
-        losing = {}  # group → its handle trials lost in a row
+        losing = {}  # (group, kind) → its trials in a row where that handle prediction was not the cheapest
         unpaid = {}  # group → what its trials saved, towards the decoder's factorization
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
         saved_bits = 0.0
@@ -735,7 +736,7 @@ class SequenceEncoder:
         if not interpolable:
             return trials
         try:
-            interpolation = predictor.interpolation(group, rest, strict=True)
+            interpolation = predictor.interpolation(rest, strict=True)
         except ValueError:
             return trials
         offsets = np.rint(interpolation.fit(target - linear) / handle_step)
