@@ -195,10 +195,11 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
     key_interval: IntProperty(name="Intra Every", default=0, min=0, max=10000,
                               description="In inter mode, code every K-th layer on its own for random access (0: only the first)")
     handle_percent: FloatProperty(name="Handles up to (%)", default=8.0, min=0.0, max=25.0,
-                                  description="In inter mode, the most vertices sent as handles for layers that bend or "
-                                              "turn, which are then predicted by Laplacian editing: rate control tries "
+                                  description="In inter mode, the most vertices sent as handles for layers that bend, "
+                                              "turn or jiggle, which are then predicted by Laplacian editing or by "
+                                              "interpolating the handles' offsets over the surface: rate control tries "
                                               "1, 2, 4 … % up to this and keeps the best stream (smaller streams for "
-                                              "articulated poses, slower encoding and decoding; 0: never)")
+                                              "articulated and elastic motion, slower encoding; 0: never)")
     target: EnumProperty(name="Target", items=TARGETS, default="PSNR", description="What the rate control aims for")
     target_psnr: FloatProperty(name="PSNR (dB)", default=60.0, min=20.0, max=80.0,
                                description="Quality the decoded sequence must reach, pooled over every layer")

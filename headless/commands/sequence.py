@@ -26,9 +26,9 @@ def add_parser(sub):
     target.add_argument("--bpvf", type=float, help="rate to stay within, bits per vertex per frame")
     parser.add_argument("--key-interval", type=int, default=0, help="inter mode: an intra layer every K layers (0: first only)")
     parser.add_argument("--handles", type=float, default=8.0, metavar="PERCENT",
-                        help="inter mode: most vertices sent as handles for layers that bend or turn, predicted by "
-                             "Laplacian editing; rate control tries 1, 2, 4 … %% up to this and keeps the best "
-                             "stream (default 8; 0: never)")
+                        help="inter mode: most vertices sent as handles for layers that bend, turn or jiggle, "
+                             "predicted by Laplacian editing or by interpolating the handles' offsets; rate control "
+                             "tries 1, 2, 4 … %% up to this and keeps the best stream (default 8; 0: never)")
     parser.add_argument("--animation", action="store_true", help=".blend source: sample the animation, not shape keys")
     parser.add_argument("--frames", metavar="FIRST:LAST", help="frame range for --animation (default: the scene's)")
     parser.add_argument("--blend", metavar="OUT.blend", help="also save the scene with the keyed OW Frame shape keys")
