@@ -59,16 +59,24 @@ def bending_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 1e-3).data
 
 
+def _twisted_sphere(layers, twist, stretch, squash):
+    """The 642-vertex unit sphere ``(S, F)`` and ``layers`` frames (T, n, 3), layer ``k``
+    twisted about z by ``twist·k·z``, its x stretched by ``1 + stretch·k`` and z squashed by
+    ``1 − squash·k``."""
+    S, F = icosphere(3)
+    frames = []
+    for k in range(layers):
+        angle = twist * k * S[:, 2]
+        x, y = np.cos(angle) * S[:, 0] - np.sin(angle) * S[:, 1], np.sin(angle) * S[:, 0] + np.cos(angle) * S[:, 1]
+        frames.append(np.column_stack([x * (1 + stretch * k), y, S[:, 2] * (1 - squash * k)]))
+    return S, F, np.stack(frames)
+
+
 def triples_stream():
     """Four layers of the 642-vertex sphere squashed and twisted a little more each time, at a
     step whose residuals are mostly −1, 0, 1: its layers hold Huffman-coded triples."""
-    S, F = icosphere(3)  # a unit sphere of 642 vertices
-    frames = []
-    for k in range(4):
-        angle = 0.2 * k * S[:, 2]
-        x, y = np.cos(angle) * S[:, 0] - np.sin(angle) * S[:, 1], np.sin(angle) * S[:, 0] + np.cos(angle) * S[:, 1]
-        frames.append(np.column_stack([x * (1 + 0.07 * k), y, S[:, 2] * (1 - 0.05 * k)]))
-    return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 1e-2, handle_fraction=0.0).data
+    S, F, frames = _twisted_sphere(4, 0.2, 0.07, 0.05)
+    return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
 
 
 def positions_stream():
@@ -85,13 +93,8 @@ def positions_stream():
 def interpolated_stream():
     """Five layers of the 642-vertex sphere squashed and twisted a little more each time, with
     10 % handles: layers 2–4 interpolate their handle offsets (flag 64), layer 1 is edited."""
-    S, F = icosphere(3)  # a unit sphere of 642 vertices
-    frames = []
-    for k in range(5):
-        angle = 0.15 * k * S[:, 2]
-        x, y = np.cos(angle) * S[:, 0] - np.sin(angle) * S[:, 1], np.sin(angle) * S[:, 0] + np.cos(angle) * S[:, 1]
-        frames.append(np.column_stack([x * (1 + 0.05 * k), y, S[:, 2] * (1 - 0.04 * k)]))
-    return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack(frames), 3e-4, handle_fraction=0.1).data
+    S, F, frames = _twisted_sphere(5, 0.15, 0.05, 0.04)
+    return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 3e-4, handle_fraction=0.1).data
 
 
 def network_stream():
