@@ -14,8 +14,8 @@ kernel matrix ``Φ`` (n, c) kept, so a layer costs one small solve and one (n, c
 sparse factorization, so a decoder spends milliseconds where Laplacian editing factorizes a
 bi-Laplacian (0.17 s on the armadillo).
 
-The encoder may pick the handle values by least squares over every vertex
-(:meth:`HandleInterpolation.fit`) rather than sampling the error at the handles: the field
+The encoder picks the handle values by least squares over a sample of the layer's vertices
+(:meth:`HandleInterpolation.fit`) rather than reading the error at the handles: the field
 then follows the whole layer, not 1–8 % of its noisy vertices.
 """
 
@@ -84,8 +84,9 @@ class HandleInterpolation:
 
     def fit(self, errors):
         """Handle values (c, 3) whose field is nearest ``errors`` (n, 3) in least squares over
-        ``FIT_ROWS_PER_HANDLE`` vertices a handle (every k-th vertex, and the handles): a least
-        squares over every vertex costs n·c² (0.12 s on the armadillo at 1 %) for the same fit."""
+        about ``FIT_ROWS_PER_HANDLE`` vertices a handle (every k-th vertex, and the handles).
+        Every vertex would cost n·c² (0.12 s on the armadillo at 1 %) for a slightly closer fit
+        (armadillo bend: 35,097 against 37,318 bytes, its encode 27.7 → 19.0 layers/s)."""
         if self._basis is None:  # the sampled rows of the fields of unit values, and their normal equations
             n = len(self.kernel)
             rows = np.union1d(self.handles, np.arange(0, n, max(1, n // (FIT_ROWS_PER_HANDLE * self.c))))

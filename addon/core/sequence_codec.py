@@ -66,7 +66,8 @@ HANDLE_FRACTION = 0.01  # handles per vertex for handle-predicted layers (cactus
 HANDLE_FRACTIONS = (0.01, 0.02, 0.04, 0.08)  # what rate control tries: finer steps pay for more handles
 MIN_HANDLES, MAX_HANDLES = 16, 4096
 PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
-HANDLE_STEP_RATIO = 0.25  # handle offsets in quarter steps: their error spreads over the whole layer
+HANDLE_STEP_RATIO = 0.25  # edited handle offsets in quarter steps: their error spreads over the whole layer
+INTERPOLATED_STEP_RATIO = 0.5  # interpolated ones in half steps: elastic cow at 53.7 / 65.8 / 79.8 dB 4.0 / 2.5 / 1.5 % fewer bytes
 HANDLE_PATIENCE = 3  # a group's layers stop trying a handle prediction after this many trials in a row it lost
 HANDLE_KINDS = ("edited", "interpolated")  # the handle predictions a layer tries
 HANDLE_GROUP_BYTES_PER_VERTEX = 0.1  # what a group's handle trials must save before it starts (the decoder's factorization)
@@ -80,6 +81,7 @@ MAX_SMOOTHING = 64
 _INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED, _POSITIONS, _INTERPOLATED = 1, 2, 4, 8, 16, 32, 64  # layer flags
 _PREDICTED_POSITIONS = 11  # the first format version whose intra layers may send predicted positions
 _INTERPOLATED_HANDLES = 12  # the first whose handle layers may interpolate their offsets instead of editing
+_HALF_STEP_INTERPOLATION = 13  # the first whose interpolated offsets are in INTERPOLATED_STEP_RATIO steps
 
 
 def _dead_zone(x, zone):
@@ -171,12 +173,21 @@ _TRIPLES = 0x20  # kind byte of a block of Huffman-coded triples (format version
 _GROUP, _RADIUS = 3, 1  # values per Huffman symbol, and the largest magnitude it spells out
 _BASE = 2 * _RADIUS + 1  # values a symbol's digit spells out
 _ESCAPE = _BASE ** _GROUP  # the symbol of a triple with a larger value (27)
+_RUNS = 0x21  # kind byte of a block of zero-triple runs and the triples between them (format version 13)
+PLAIN_KINDS = frozenset((1, 2, 4, _RICE))
+_RUN_BLOCKS = 13  # the first format version whose integer blocks may be runs
 
 
-def _pack_ints(values, huffman_blocks=True):
-    """Signed ints (k,) → kind byte, u32 length, then whichever is smallest: raw LZMA2 of the
-    narrowest little-endian array, a Rice code of the zigzagged values, or (``huffman_blocks``,
-    k a multiple of 3) a Huffman code of the triples (:func:`_pack_huffman`)."""
+def block_kinds(version):
+    """The integer-block kinds a stream of format ``version`` may hold."""
+    return PLAIN_KINDS | ({_TRIPLES} if version >= 6 else set()) | ({_RUNS} if version >= _RUN_BLOCKS else set())
+
+
+def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION)):
+    """Signed ints (k,) → kind byte, u32 length, then whichever of ``kinds`` is smallest: raw
+    LZMA2 of the narrowest little-endian array, a Rice code of the zigzagged values, or (k a
+    multiple of 3) a Huffman code of the triples (:func:`_pack_huffman`) or the runs of zero
+    triples (:func:`_pack_runs`)."""
     values = np.asarray(values, dtype=np.int64).ravel()
     peak = int(np.abs(values).max()) if values.size else 0
     width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
@@ -188,10 +199,14 @@ def _pack_ints(values, huffman_blocks=True):
     if bits // 8 + 7 < len(packed):  # 5 header bytes and up to 2 bytes of padding bound the Rice block
         width, packed = _RICE, rice.encode(zigzagged, k)
     # a Huffman block spends at least a bit per triple, its code lengths and its bit count
-    if huffman_blocks and values.size % _GROUP == 0 and values.size / _GROUP / 8 + 18 < len(packed):
+    if _TRIPLES in kinds and values.size % _GROUP == 0 and values.size / _GROUP / 8 + 18 < len(packed):
         coded = _pack_huffman(values)
         if len(coded) < len(packed):
             width, packed = _TRIPLES, coded
+    if _RUNS in kinds and values.size % _GROUP == 0:
+        coded = _pack_runs(values)
+        if len(coded) < len(packed):
+            width, packed = _RUNS, coded
     return struct.pack("<BI", width, len(packed)) + packed
 
 
@@ -214,7 +229,24 @@ def _pack_huffman(values):
     lengths = huffman.code_lengths(np.bincount(symbols, minlength=_ESCAPE + 1))  # 28: whole bytes of nibbles
     bit_count, codes = huffman.encode(symbols, lengths)
     table = (lengths[0::2] << 4 | lengths[1::2]).astype(np.uint8).tobytes()
-    return table + struct.pack("<I", bit_count) + codes + _pack_ints(t[escaped], huffman_blocks=False)
+    return table + struct.pack("<I", bit_count) + codes + _pack_ints(t[escaped], PLAIN_KINDS)
+
+
+def _pack_runs(values):
+    """The triples of ``values`` (a vertex's x, y, z) as the runs of all-zero triples before
+    each other triple, Rice coded, and those triples as an integer block of their own.
+
+    A Huffman code spends at least a bit on every triple, and sparse residuals are mostly zero
+    triples: at Draco 8-bit's psnr 82 % of the elastic cow's vertices have none to send, and its
+    vertex residuals took 19.3 KB as triples against 14.2 KB of order-0 entropy; the same
+    layers as runs, 16.5 KB. Layout: u32 count m of nonzero triples, the runs' Rice code (u32 length, then
+    :func:`rice.encode`), the m triples' integer block (Huffman triples at most)."""
+    t = values.reshape(-1, _GROUP)
+    kept = np.flatnonzero(t.any(axis=1))
+    runs = np.diff(kept, prepend=-1) - 1
+    coded = rice.encode(runs, rice.best_k(runs)[0])
+    return (struct.pack("<II", len(kept), len(coded)) + coded
+            + _pack_ints(t[kept], PLAIN_KINDS | {_TRIPLES}))
 
 
 def _unpack_huffman(blob, count, what):
@@ -230,19 +262,45 @@ def _unpack_huffman(blob, count, what):
         raise OwvError(f"{what} chunk: {error}") from None
     t = symbols[:, None] // _BASE ** np.arange(_GROUP - 1, -1, -1) % _BASE - _RADIUS
     escaped = symbols == _ESCAPE
-    t[escaped] = _unpack_ints(r, _GROUP * int(escaped.sum()), huffman_blocks=False).reshape(-1, _GROUP)
+    t[escaped] = _unpack_ints(r, _GROUP * int(escaped.sum()), PLAIN_KINDS).reshape(-1, _GROUP)
     if r.offset != len(blob):
         raise OwvError(f"{what} chunk has {len(blob) - r.offset} bytes after a Huffman block")
     return t.ravel()
 
 
-def _unpack_ints(reader, count, huffman_blocks=True):
-    """Inverse of :func:`_pack_ints` for ``count`` values (no Huffman block inside another)."""
+def _unpack_runs(blob, count, what):
+    if count % _GROUP:
+        raise OwvError(f"{what} chunk has a block of runs for {count} values")
+    r = Reader(blob, what)
+    triples = count // _GROUP
+    (kept,) = r.unpack("<I")
+    if kept > triples:
+        raise OwvError(f"{what} chunk has a block of {kept} runs for {triples} triples")
+    try:
+        runs = rice.decode(r.blob(), kept)
+    except ValueError as error:
+        raise OwvError(f"{what} chunk: {error}") from None
+    if kept and runs.max() >= triples:
+        raise OwvError(f"{what} chunk has a run past its {triples} triples")
+    ends = np.cumsum(runs.astype(np.int64) + 1) - 1
+    if kept and ends[-1] >= triples:
+        raise OwvError(f"{what} chunk has runs past its {triples} triples")
+    t = np.zeros((triples, _GROUP), dtype=np.int64)
+    t[ends] = _unpack_ints(r, _GROUP * kept, PLAIN_KINDS | {_TRIPLES}).reshape(-1, _GROUP)
+    if r.offset != len(blob):
+        raise OwvError(f"{what} chunk has {len(blob) - r.offset} bytes after a block of runs")
+    return t.ravel()
+
+
+def _unpack_ints(reader, count, kinds=block_kinds(owv_stream.VERSION)):
+    """Inverse of :func:`_pack_ints` for ``count`` values in a block of one of ``kinds``."""
     (width,) = reader.unpack("<B")
-    if width not in (1, 2, 4, _RICE) + ((_TRIPLES,) if huffman_blocks else ()):
+    if width not in kinds:
         raise OwvError(f"{reader.what} chunk has an integer block of unknown kind {width}")
     if width == _TRIPLES:
         return _unpack_huffman(reader.blob(), count, reader.what)
+    if width == _RUNS:
+        return _unpack_runs(reader.blob(), count, reader.what)
     try:
         if width == _RICE:
             return varint.unzigzag(rice.decode(reader.blob(), count))
@@ -718,8 +776,9 @@ class SequenceEncoder:
         Edited: the handles' offsets from the ``linear`` prediction in ``HANDLE_STEP_RATIO``
         steps, and the group's rest layer edited onto them (``editable``: whether to try; None
         also when the rest layer cannot be edited). Interpolated (``interpolable``: whether to
-        try): the offsets whose interpolating field best fits what the linear prediction
-        misses, in least squares, and the linear prediction plus that field (None past the
+        try): the offsets, in ``INTERPOLATED_STEP_RATIO`` steps, whose interpolating field best
+        fits what the linear prediction misses, in least squares, and the linear prediction plus
+        that field (None past the
         interpolation's bounds, or for handles it cannot interpolate)."""
         handle_step = step * HANDLE_STEP_RATIO
         trials = {"edited": None, "interpolated": None}
@@ -739,6 +798,7 @@ class SequenceEncoder:
             interpolation = predictor.interpolation(rest, strict=True)
         except ValueError:
             return trials
+        handle_step = step * INTERPOLATED_STEP_RATIO
         offsets = np.rint(interpolation.fit(target - linear) / handle_step)
         if np.abs(offsets).max(initial=0) < 2 ** 31:
             offsets = offsets.astype(np.int64)
@@ -1062,7 +1122,7 @@ def _positions_predictor(n, faces):
 def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, positions=None):
     """Layer ``k`` (n, 3) from its FRAM payload in a stream of format ``version``;
     ``positions``: the stream's :func:`_positions_predictor` (None if no layer needs it)."""
-    huffman_blocks = version >= 6
+    kinds = block_kinds(version)
     r = Reader(payload, f"layer {k}")
     index, flags, p = r.unpack("<IBB")
     if index != k:
@@ -1086,7 +1146,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
     elif p:
         steps = _coefficient_steps(refs, frames, header.step, used)
-        coefficients = _unpack_ints(r, 3 * p, huffman_blocks).reshape(p, 3).T * steps
+        coefficients = _unpack_ints(r, 3 * p, kinds).reshape(p, 3).T * steps
     else:
         coefficients = np.zeros((3, 0))
     if not np.isfinite(coefficients).all():
@@ -1094,7 +1154,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     step = header.step * (KEY_STEP_RATIO if flags & _FINE else 1)
     if flags & _POSITIONS:
         try:
-            q = positions.positions(_unpack_ints(r, 3 * header.vertices, huffman_blocks).reshape(-1, 3))
+            q = positions.positions(_unpack_ints(r, 3 * header.vertices, kinds).reshape(-1, 3))
         except ValueError as error:
             raise OwvError(f"layer {k}: {error}") from None
         if r.offset != len(payload):
@@ -1103,10 +1163,13 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
          else _apply_predictor(refs, frames, coefficients, used))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
-        offsets = _unpack_ints(r, 3 * len(predictor.handles), huffman_blocks).reshape(-1, 3)
-        predict = predictor.interpolate if flags & _INTERPOLATED else predictor.predict
+        offsets = _unpack_ints(r, 3 * len(predictor.handles), kinds).reshape(-1, 3)
+        predict, ratio = predictor.predict, HANDLE_STEP_RATIO
+        if flags & _INTERPOLATED:
+            predict = predictor.interpolate
+            ratio = INTERPOLATED_STEP_RATIO if version >= _HALF_STEP_INTERPOLATION else HANDLE_STEP_RATIO
         try:
-            V = predict(refs[0], frames[refs[0]], V, offsets, header.step * HANDLE_STEP_RATIO)
+            V = predict(refs[0], frames[refs[0]], V, offsets, header.step * ratio)
         except (ValueError, RuntimeError) as error:
             raise OwvError(f"layer {k} cannot be handle-predicted: {error}") from None
     if flags & _IMAGE:
@@ -1115,9 +1178,9 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         (image_step,) = r.unpack("<f")
         if not (np.isfinite(image_step) and image_step > 0):
             raise OwvError(f"layer {k} has an invalid image quantizer step")
-        q = _unpack_ints(r, lay.count, huffman_blocks)
+        q = _unpack_ints(r, lay.count, kinds)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
-    V += _unpack_ints(r, 3 * header.vertices, huffman_blocks).reshape(-1, 3) * step
+    V += _unpack_ints(r, 3 * header.vertices, kinds).reshape(-1, 3) * step
     if r.offset != len(payload):
         raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")
     if not np.isfinite(V).all():

@@ -454,6 +454,63 @@ def test_hostile_huffman_blocks_are_refused():
         sc._unpack_ints(sc.Reader(bytes(nested), "test"), 3000)
 
 
+def sparse_triples(count, share, seed):
+    """``count`` triples (3 count,), each nonzero with probability ``share``: −1…1 mostly, a few escapes."""
+    rng = np.random.default_rng(seed)
+    t = np.zeros((count, 3), dtype=np.int64)
+    rows = rng.random(count) < share
+    t[rows] = rng.laplace(0, 0.6, (rows.sum(), 3)).round()
+    t[rows, rng.integers(0, 3, rows.sum())] = rng.choice([-1, 1, 3], rows.sum())
+    return t.ravel()
+
+
+@pytest.mark.parametrize("values", [
+    sparse_triples(3000, 0.15, 8),
+    np.r_[np.zeros(2997, dtype=np.int64), [0, 1, 0]],  # one triple, at the very end
+    np.r_[[0, 0, -1], np.zeros(2997, dtype=np.int64)],  # at the very start
+])
+def test_mostly_zero_triples_pack_as_runs_and_round_trip(values):
+    block = sc._pack_ints(values)
+    assert block[0] == sc._RUNS
+    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values)), values)
+
+
+def test_runs_cost_less_than_whole_triples_on_sparse_triples():
+    values = sparse_triples(3000, 0.15, 9)
+    triples = sc._pack_ints(values, sc.PLAIN_KINDS | {sc._TRIPLES})
+    assert triples[0] == sc._TRIPLES and len(sc._pack_ints(values)) < 0.85 * len(triples)
+
+
+def test_runs_are_refused_before_version_13():
+    block = sc._pack_ints(sparse_triples(3000, 0.15, 10))
+    assert sc._unpack_ints(sc.Reader(block, "test"), 9000, sc.block_kinds(13)) is not None
+    with pytest.raises(OwvError, match="unknown kind 33"):
+        sc._unpack_ints(sc.Reader(block, "test"), 9000, sc.block_kinds(12))
+
+
+def _runs_block(kept, runs, triples):
+    """A runs block, by hand: its nonzero-triple count, Rice-coded runs and triples' block."""
+    from addon.core import rice
+
+    runs = np.asarray(runs, dtype=np.uint64)
+    coded = rice.encode(runs, rice.best_k(runs)[0])
+    body = struct.pack("<II", kept, len(coded)) + coded + sc._pack_ints(np.asarray(triples, dtype=np.int64))
+    return bytes([sc._RUNS]) + struct.pack("<I", len(body)) + body
+
+
+@pytest.mark.parametrize("kept, runs, triples, count, message", [
+    (2, [0, 1], [1, 0, 0, 0, 0, 1], 6, "runs past its 2 triples"),  # the second ends at triple 3
+    (1, [2 ** 20], [1, 0, 0], 3000, "run past its 1000 triples"),
+    (3, [0, 0], [1, 0, 0] * 3, 30, "Rice stream"),  # fewer runs than it says
+    (5, [0] * 5, [1, 0, 0] * 5, 12, "5 runs for 4 triples"),
+    (1, [0], [1, 0, 0, 2, 0, 0], 30, "trailing|after a block of runs|holds"),  # too many triples
+    (1, [0], [1, 0, 0], 31, "runs for 31 values"),
+])
+def test_hostile_run_blocks_are_refused(kept, runs, triples, count, message):
+    with pytest.raises(OwvError, match=message):
+        sc._unpack_ints(sc.Reader(_runs_block(kept, runs, triples), "test"), count)
+
+
 def bent_caps(V, F):
     """Five layers of a sphere whose caps the handle deformer bends sideways (units: 5), and
     the models that code layers 1–3: (frames, models)."""
