@@ -79,6 +79,13 @@ def triples_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
 
 
+def runs_stream():
+    """Four layers of the 642-vertex sphere twisted a quarter as fast as :func:`triples_stream`'s,
+    at its step: most vertices of layers 2 and 3 have no residual, so they send blocks of runs."""
+    S, F, frames = _twisted_sphere(4, 0.05, 0.0175, 0.0125)
+    return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
+
+
 def positions_stream():
     """Four layers of the 642-vertex sphere, its vertices in a random order and growing a little
     each time: its MESH chunk sends the walk order as a Lehmer number (order kind 3) and its
@@ -176,6 +183,7 @@ def run(args):
              ("sequence", sequence_stream(), decode_sequence, "SEQH", total),
              ("handle-predicted sequence", bending_stream(), decode_sequence, "SEQH", total // 5),  # Laplacian solves
              ("Huffman-coded sequence", triples_stream(), decode_sequence, "SEQH", total // 2),
+             ("run-coded sequence", runs_stream(), decode_sequence, "SEQH", total // 2),
              ("predicted-position sequence", positions_stream(), decode_sequence, "SEQH", total // 2),
              ("interpolated-handle sequence", interpolated_stream(), decode_sequence, "SEQH", total // 5),
              ("wavelet-network sequence", network_stream(), decode_sequence, "SEQH", total // 10))

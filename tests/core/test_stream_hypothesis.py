@@ -17,6 +17,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 
 STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH"),
            "handles": (fuzz.bending_stream, "SEQH"), "triples": (fuzz.triples_stream, "SEQH"),
+           "runs": (fuzz.runs_stream, "SEQH"),
            "network": (fuzz.network_stream, "SEQH"), "positions": (fuzz.positions_stream, "SEQH"),
            "interpolated": (fuzz.interpolated_stream, "SEQH")}
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
@@ -98,6 +99,12 @@ def test_sequences_with_huffman_blocks_are_refused_or_decoded(candidate):
 
 
 @FUZZ
+@given(mutated("runs"))
+def test_sequences_with_blocks_of_runs_are_refused_or_decoded(candidate):
+    _check_sequence(candidate)
+
+
+@FUZZ
 @given(mutated("positions"))
 def test_sequences_with_predicted_positions_and_a_lehmer_order_are_refused_or_decoded(candidate):
     _check_sequence(candidate)
@@ -121,6 +128,8 @@ def test_the_unmutated_streams_decode():
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("handles"))][:3] == ["SEQH", "MESH", "HNDL"]
     assert fuzz.integer_block_kinds(stream("triples")).count(sequence_codec._TRIPLES) >= 2
     assert len(decode_sequence(stream("triples")).frames) == 4
+    assert fuzz.integer_block_kinds(stream("runs")).count(sequence_codec._RUNS) >= 2
+    assert len(decode_sequence(stream("runs")).frames) == 4
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("network"))].count("MODL") == 3
     assert len(decode_sequence(stream("network")).frames) == 4
     chunks = owv_stream.read_chunks(stream("positions"))
