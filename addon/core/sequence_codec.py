@@ -183,34 +183,35 @@ def block_kinds(version):
     return PLAIN_KINDS | ({_TRIPLES} if version >= 6 else set()) | ({_RUNS} if version >= _RUN_BLOCKS else set())
 
 
-def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION)):
-    """Signed ints (k,) → kind byte, u32 length, then whichever of ``kinds`` is smallest: raw
+def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KINDS):
+    """Signed ints (k,) → kind byte, u32 length, then whichever of ``kinds`` (Rice always among
+    them) is smallest: raw
     LZMA2 of the narrowest little-endian array, a Rice code of the zigzagged values, or (k a
     multiple of 3) a Huffman code of the triples (:func:`_pack_huffman`) or the runs of zero
-    triples (:func:`_pack_runs`)."""
+    triples (:func:`_pack_runs`). ``escapes``: the kinds a Huffman block's escaped triples may take."""
     values = np.asarray(values, dtype=np.int64).ravel()
     peak = int(np.abs(values).max()) if values.size else 0
     width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
     if peak >= 2 ** 31:
         raise ValueError("a quantized value does not fit 32 bits; the quantizer step is far too small")
-    packed = varint.pack(values.astype(f"<i{width}").tobytes(), width)
+    packed = varint.pack(values.astype(f"<i{width}").tobytes(), width) if width in kinds else None
     zigzagged = varint.zigzag(values)
     k, bits = rice.best_k(zigzagged)
-    if bits // 8 + 7 < len(packed):  # 5 header bytes and up to 2 bytes of padding bound the Rice block
+    if packed is None or bits // 8 + 7 < len(packed):  # 5 header bytes and up to 2 bytes of padding bound it
         width, packed = _RICE, rice.encode(zigzagged, k)
     # a Huffman block spends at least a bit per triple, its code lengths and its bit count
     if _TRIPLES in kinds and values.size % _GROUP == 0 and values.size / _GROUP / 8 + 18 < len(packed):
-        coded = _pack_huffman(values)
+        coded = _pack_huffman(values, escapes)
         if len(coded) < len(packed):
             width, packed = _TRIPLES, coded
     if _RUNS in kinds and values.size % _GROUP == 0:
         coded = _pack_runs(values)
-        if len(coded) < len(packed):
+        if coded is not None and len(coded) < len(packed):
             width, packed = _RUNS, coded
     return struct.pack("<BI", width, len(packed)) + packed
 
 
-def _pack_huffman(values):
+def _pack_huffman(values, escapes=PLAIN_KINDS):
     """Each triple of consecutive values (a vertex's or coefficient's x, y, z) as one
     canonical Huffman symbol: the 27 triples of values in −1…1, and an escape whose triples
     follow as an integer block of their own.
@@ -229,7 +230,7 @@ def _pack_huffman(values):
     lengths = huffman.code_lengths(np.bincount(symbols, minlength=_ESCAPE + 1))  # 28: whole bytes of nibbles
     bit_count, codes = huffman.encode(symbols, lengths)
     table = (lengths[0::2] << 4 | lengths[1::2]).astype(np.uint8).tobytes()
-    return table + struct.pack("<I", bit_count) + codes + _pack_ints(t[escaped], PLAIN_KINDS)
+    return table + struct.pack("<I", bit_count) + codes + _pack_ints(t[escaped], escapes)
 
 
 def _pack_runs(values):
@@ -240,13 +241,19 @@ def _pack_runs(values):
     triples: at Draco 8-bit's psnr 82 % of the elastic cow's vertices have none to send, and its
     vertex residuals took 19.3 KB as triples against 14.2 KB of order-0 entropy; the same
     layers as runs, 16.5 KB. Layout: u32 count m of nonzero triples, the runs' Rice code (u32 length, then
-    :func:`rice.encode`), the m triples' integer block (Huffman triples at most)."""
+    :func:`rice.encode`), the m triples' integer block (Huffman triples at most).
+
+    None when over half the triples are nonzero (Huffman triples then cost less). The nonzero
+    triples are never tried with LZMA, which seldom wins on them and took a third of the
+    armadillo bend's encode."""
     t = values.reshape(-1, _GROUP)
     kept = np.flatnonzero(t.any(axis=1))
+    if 2 * len(kept) > len(t):
+        return None
     runs = np.diff(kept, prepend=-1) - 1
     coded = rice.encode(runs, rice.best_k(runs)[0])
     return (struct.pack("<II", len(kept), len(coded)) + coded
-            + _pack_ints(t[kept], PLAIN_KINDS | {_TRIPLES}))
+            + _pack_ints(t[kept], {_RICE, _TRIPLES}, escapes={_RICE}))
 
 
 def _unpack_huffman(blob, count, what):

@@ -481,6 +481,13 @@ def test_runs_cost_less_than_whole_triples_on_sparse_triples():
     assert triples[0] == sc._TRIPLES and len(sc._pack_ints(values)) < 0.85 * len(triples)
 
 
+def test_runs_are_tried_only_on_mostly_zero_triples_and_without_lzma_inside():
+    assert sc._pack_runs(sparse_triples(3000, 0.6, 11)) is None  # most triples nonzero: Huffman's
+    block = sc._pack_runs(sparse_triples(3000, 0.15, 11))
+    kept, rice_length = struct.unpack_from("<II", block)
+    assert block[8 + rice_length] in (sc._RICE, sc._TRIPLES)  # the nonzero triples' block
+
+
 def test_runs_are_refused_before_version_13():
     block = sc._pack_ints(sparse_triples(3000, 0.15, 10))
     assert sc._unpack_ints(sc.Reader(block, "test"), 9000, sc.block_kinds(13)) is not None
