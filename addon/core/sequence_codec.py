@@ -185,10 +185,10 @@ def block_kinds(version):
 
 def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KINDS):
     """Signed ints (k,) → kind byte, u32 length, then whichever of ``kinds`` (Rice always among
-    them) is smallest: raw
-    LZMA2 of the narrowest little-endian array, a Rice code of the zigzagged values, or (k a
-    multiple of 3) a Huffman code of the triples (:func:`_pack_huffman`) or the runs of zero
-    triples (:func:`_pack_runs`). ``escapes``: the kinds a Huffman block's escaped triples may take."""
+    them) is smallest: raw LZMA2 of the narrowest little-endian array, a Rice code of the
+    zigzagged values, or (k a multiple of 3) a Huffman code of the triples
+    (:func:`_pack_huffman`) or the runs of zero triples (:func:`_pack_runs`). ``escapes``: the
+    kinds a Huffman block's escaped triples may take."""
     values = np.asarray(values, dtype=np.int64).ravel()
     peak = int(np.abs(values).max()) if values.size else 0
     width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
@@ -240,12 +240,12 @@ def _pack_runs(values):
     A Huffman code spends at least a bit on every triple, and sparse residuals are mostly zero
     triples: at Draco 8-bit's psnr 82 % of the elastic cow's vertices have none to send, and its
     vertex residuals took 19.3 KB as triples against 14.2 KB of order-0 entropy; the same
-    layers as runs, 16.5 KB. Layout: u32 count m of nonzero triples, the runs' Rice code (u32 length, then
-    :func:`rice.encode`), the m triples' integer block (Huffman triples at most).
+    layers as runs, 16.5 KB. Layout: u32 count m of nonzero triples, the runs' Rice code (u32
+    length, then :func:`rice.encode`), the m triples' integer block (Huffman triples at most).
 
     None when over half the triples are nonzero (Huffman triples then cost less). The nonzero
-    triples are never tried with LZMA, which seldom wins on them and took a third of the
-    armadillo bend's encode."""
+    triples are never tried with LZMA, which seldom wins on them: its calls are the encoder's
+    largest cost."""
     t = values.reshape(-1, _GROUP)
     kept = np.flatnonzero(t.any(axis=1))
     if 2 * len(kept) > len(t):
@@ -785,8 +785,7 @@ class SequenceEncoder:
         also when the rest layer cannot be edited). Interpolated (``interpolable``: whether to
         try): the offsets, in ``INTERPOLATED_STEP_RATIO`` steps, whose interpolating field best
         fits what the linear prediction misses, in least squares, and the linear prediction plus
-        that field (None past the
-        interpolation's bounds, or for handles it cannot interpolate)."""
+        that field (None past the interpolation's bounds, or for handles it cannot interpolate)."""
         handle_step = step * HANDLE_STEP_RATIO
         trials = {"edited": None, "interpolated": None}
         if editable:
