@@ -484,7 +484,7 @@ def test_runs_cost_less_than_whole_triples_on_sparse_triples():
 def test_runs_are_tried_only_on_mostly_zero_triples_and_without_lzma_inside():
     assert sc._pack_runs(sparse_triples(3000, 0.6, 11)) is None  # most triples nonzero: Huffman's
     block = sc._pack_runs(sparse_triples(3000, 0.15, 11))
-    kept, rice_length = struct.unpack_from("<II", block)
+    _, rice_length = struct.unpack_from("<II", block)
     assert block[8 + rice_length] in (sc._RICE, sc._TRIPLES)  # the nonzero triples' block
 
 
