@@ -15,17 +15,27 @@ The walk then goes on across the new edge ``x → b`` (C, L, S) or ``a → x`` (
 triangle after the first: cactus (10,518 triangles) packs its symbols into 1.4 KB, where the
 fan coder's corner offsets took 12.5 KB.
 
-The decoder replays the walk on the loops as linked lists. Where an S lands needs no extra data:
-the first part's length follows from the symbols up to the E that closes it (C adds a vertex
-to a loop, L and R remove one, E closes a loop of three, S splits one: weights −1, 1, 1, 3, −1
-sum to the length of the loop a run of symbols closes), and that E is found by bracket matching
-(S opens, E closes); both are cumulative sums. The walk itself is sequential by nature — one
-Python step per triangle on either side (horse, 97k triangles: encode 0.34 s with its mesh
-checks, decode 0.06 s), and reaching an S's vertex from the nearer end of its loop bounds the
-decoder's work by ``O(m log m)`` for any symbol string.
-"""
+The decoder needs no walk: every step is a sort or a cumulative sum over all symbols.
 
-from array import array
+- The symbols are a preorder of the walk's tree of triangles, whose child across ``x → b`` (C,
+  L, S) comes first and across ``a → x`` (R, S) second. A subtree ends where the count of open
+  splits (S opens, E closes) first falls below its value before the subtree.
+- Loop lengths come from weights: C adds a vertex to a loop, L and R remove one, E closes a
+  loop of three and S splits one, so −1, 1, 1, 3, −1 summed over a subtree give the length of
+  the loop it closes. That length is where an S lands, and every check the walk would make
+  (an L or R on a loop of 4 or more, an E on 3, an S inside its loop) is one comparison per
+  symbol; the first failure is reported.
+- Cut along the edges the walk never crosses, the mesh opens into a polygon. Its boundary, from
+  the first gate's ``b`` to its ``a``, lists each tip ``x`` after its first subtree's tips and
+  before its second's (an in-order of the tree); a triangle's ``a`` and ``b`` lie just past its
+  subtree's ends.
+- The cut edges form a spanning tree of the vertices and the boundary walks around it. Each
+  boundary step of an L, R or E triangle is glued to a later one, the way brackets match, so a
+  boundary position is the vertex first reached at its bracket depth by the last opening step.
+
+Horse (97k triangles): encode 0.34 s with its mesh checks; decode 29 ms, against 63 ms for a
+Python walk of the loops (stop 39's decoder).
+"""
 
 import numpy as np
 
@@ -93,20 +103,39 @@ def encode_connectivity(F, n):
     return np.frombuffer(bytes(symbols), dtype=np.uint8), np.array(order, dtype=np.int64)
 
 
-def _split_lengths(symbols):
-    """For each S in order, the length of the loop part walked first; ValueError when the
-    symbols do not nest (every S closed by a later E, the last symbol the E of the first loop)."""
-    is_s, is_e = symbols == S, symbols == E
-    depth = np.cumsum(is_s) - np.cumsum(is_e)  # open S's after each symbol
-    if not is_e[-1] or depth[-1] != -1 or (depth[:-1] < 0).any():
+def _subtree_ends(symbols):
+    """For each symbol (the walk's triangles in order, a preorder of its tree), the index of
+    the last one in its subtree; ValueError when the symbols do not nest (every S closed by a
+    later E, the last symbol the E of the first loop).
+
+    A subtree ends at the first symbol whose count of open splits (S opens, E closes) falls one
+    below the count before the subtree's root; the count moves by at most 1 a symbol, so that is
+    the first later symbol at exactly that count, found by one sort and a binary search."""
+    count = len(symbols)
+    depth = np.cumsum((symbols == S).astype(np.int64) - (symbols == E))
+    if symbols[-1] != E or depth[-1] != -1 or (depth[:-1] < 0).any():
         raise ValueError("its triangle walk does not nest (every split must close before the last loop)")
-    opens, closes = np.flatnonzero(is_s), np.flatnonzero(is_e)[:-1]
-    by_depth = np.lexsort((opens, depth[opens]))
-    closes = closes[np.lexsort((closes, depth[closes] + 1))]  # S's and E's alternate at each depth
-    total = np.cumsum(_WEIGHT[symbols])
-    lengths = np.empty(len(opens), dtype=np.int64)
-    lengths[by_depth] = total[closes] - total[opens[by_depth]]
-    return lengths
+    index = np.arange(count)
+    keys = (depth + 1) * (count + 1) + index
+    by_key = np.argsort(keys, kind="stable")
+    depth_before = np.concatenate([[0], depth[:-1]])
+    return by_key[np.searchsorted(keys[by_key], depth_before * (count + 1) + index)]
+
+
+def _refuse_first_bad_loop(symbols, loop, split):
+    """ValueError for the first symbol its ``loop`` length (k,) cannot take: an L or R on a loop
+    of 3, an E on a loop of other than 3, an S ``split`` (k,) vertices on that is not inside it."""
+    side = (symbols == L) | (symbols == R)
+    bad = (side & (loop < 4)) | ((symbols == E) & (loop != 3)) | ((symbols == S) & ((split < 2) | (split > loop - 3)))
+    if not bad.any():
+        return
+    i = int(np.argmax(bad))
+    symbol, length = int(symbols[i]), int(loop[i])
+    if symbol == E:
+        raise ValueError(f"its triangle walk closes a loop of {length} vertices")
+    if symbol == S:
+        raise ValueError(f"its triangle walk splits a loop of {length} vertices {int(split[i])} vertices on")
+    raise ValueError(f"its triangle walk takes an {SYMBOLS[symbol]} on a loop of {length} vertices")
 
 
 def decode_connectivity(symbols, n):
@@ -118,64 +147,48 @@ def decode_connectivity(symbols, n):
     symbols = np.asarray(symbols)
     if not len(symbols) or symbols.min() < 0 or symbols.max() > S:
         raise ValueError("it has no triangle walk or a symbol outside C, L, R, E, S")
-    symbols = symbols.astype(np.uint8)
+    symbols = symbols.astype(np.int64)
     if np.count_nonzero(symbols == C) != n - 3:
         raise ValueError(f"its triangle walk reaches {np.count_nonzero(symbols == C) + 3} vertices, not {n}")
-    split_lengths = iter(_split_lengths(symbols).tolist())
-    nodes = 3 + int(np.count_nonzero(symbols == C) + np.count_nonzero(symbols == S))
-    vert, after, before = array("q", bytes(8 * nodes)), array("q", bytes(8 * nodes)), array("q", bytes(8 * nodes))
-    vert[1], vert[2] = 1, 2
-    after[1], after[0], after[2] = 0, 2, 1  # the first loop 1 → 0 → 2 (the first face reversed)
-    before[0], before[2], before[1] = 1, 0, 2
-    faces = array("q", bytes(24 * (len(symbols) + 1)))
-    faces[1], faces[2] = 1, 2
-    gate, length, pending, free, reached, t = 2, 3, [], 3, 3, 0  # gate: the loop node of a
-    for symbol in symbols.tobytes():
-        a = gate
-        b = after[a]
-        if symbol == C:
-            x = free
-            free += 1
-            vert[x] = reached
-            reached += 1
-            after[x], before[x], after[a], before[b] = b, a, x, x
-            gate, length = x, length + 1
-        elif symbol == L or symbol == R:
-            if length < 4:
-                raise ValueError(f"its triangle walk takes an {SYMBOLS[symbol]} on a loop of {length} vertices")
-            if symbol == L:
-                x = gate = before[a]
-                after[x], before[b] = b, x
-            else:
-                x = after[b]
-                after[a], before[x] = x, a
-            length -= 1
-        elif symbol == E:
-            if length != 3:
-                raise ValueError(f"its triangle walk closes a loop of {length} vertices")
-            x = before[a]
-            if pending:
-                gate, length = pending.pop()
-        else:
-            j = next(split_lengths) - 1  # x is the j-th vertex after b
-            if not 2 <= j <= length - 3:
-                raise ValueError(f"its triangle walk splits a loop of {length} vertices {j} vertices on")
-            if j <= length - 1 - j:
-                x = b
-                for _ in range(j):
-                    x = after[x]
-            else:
-                x = a
-                for _ in range(length - 1 - j):
-                    x = before[x]
-            twin = free  # x's place on the part walked first: twin → b … → twin
-            free += 1
-            vert[twin] = vert[x]
-            last = before[x]
-            after[twin], before[twin], after[last], before[b] = b, last, twin, twin
-            after[a], before[x] = x, a  # the other part: a → x …
-            pending.append((a, length - j))
-            gate, length = twin, j + 1
-        t += 3
-        faces[t], faces[t + 1], faces[t + 2] = vert[x], vert[a], vert[b]
-    return np.frombuffer(faces, dtype=np.int64).reshape(-1, 3).copy()
+    count, index = len(symbols), np.arange(len(symbols))
+    end = _subtree_ends(symbols)
+    is_s, child = symbols == S, np.minimum(index + 1, count - 1)
+    has_first = (symbols == C) | (symbols == L) | is_s  # a child across x → b, walked first
+    first_end = np.where(has_first, end[child], index)
+
+    total = np.cumsum(_WEIGHT[symbols])
+    closes = total[end] - np.concatenate([[0], total[:-1]])  # the length of the loop each subtree closes
+    split = np.where(is_s, closes[child] - 1, 0)  # x is that many vertices after b on an S's loop
+    # Inside a split's first part the walk's loop is the length the subtree closes; elsewhere
+    # it is off by as much as the whole walk's closing length is off the first loop's 3.
+    inside_split = np.zeros(count + 1, dtype=np.int64)
+    np.add.at(inside_split, index[is_s] + 1, 1)
+    np.add.at(inside_split, first_end[is_s] + 1, -1)
+    loop = closes + np.where(np.cumsum(inside_split[:-1]) > 0, 0, 3 - total[-1])
+    _refuse_first_bad_loop(symbols, loop, split)
+
+    # The cut-open mesh's boundary from the first gate's b (position 0) to its a (count + 1),
+    # then vertex 0: every tip x after its first subtree's tips and before its second's.
+    tip = np.empty(count, dtype=np.int64)
+    tip[np.lexsort((-index, first_end))] = 1 + index
+    size_second = np.where(is_s, end - first_end, np.where(symbols == R, end - index, 0))
+    b, a = tip - 1 - (first_end - index), tip + size_second + 1
+    ring = count + 3
+    opens = np.zeros(ring, dtype=bool)  # boundary step q → q + 1 glued to a later step
+    opens[tip[(symbols == R) | (symbols == E)] - 1] = True
+    opens[tip[(symbols == L) | (symbols == E)]] = True
+    depth = np.concatenate([[0], np.cumsum(np.where(opens, 1, -1))[:-1]])
+    arrives = np.concatenate([[True], opens[:-1]])  # a boundary position reached by an opening step
+    by_depth = np.lexsort((np.arange(ring), depth))
+    corner = np.empty(ring, dtype=np.int64)  # which of the cut spanning tree's vertices a position is
+    corner[by_depth] = np.cumsum(arrives[by_depth]) - 1
+    numbered = np.concatenate([[0], tip[symbols == C], [count + 1, count + 2]])
+    if corner.max() != n - 1 or len(np.unique(corner[numbered])) != n:  # defensive: the checks above exclude it
+        raise ValueError("its triangle walk glues its boundary inconsistently")
+    number = np.empty(n, dtype=np.int64)
+    number[corner[numbered]] = np.concatenate([[1], np.arange(3, n), [2, 0]])
+    vertex = number[corner]
+    faces = np.empty((count + 1, 3), dtype=np.int64)
+    faces[0] = 0, 1, 2
+    faces[1:] = np.stack([vertex[tip], vertex[a], vertex[b]], axis=1)
+    return faces

@@ -1,11 +1,12 @@
 """Edgebreaker connectivity: exact round trips on closed genus-0 meshes, None for every other
-mesh, and a decoder that refuses inconsistent symbol strings with a reason."""
+mesh, and a decoder that refuses inconsistent symbol strings with a reason and gives, face for
+face and error for error, what a replay of the walk gives."""
 
 import numpy as np
 import pytest
 
 from addon.core import edgebreaker
-from addon.core.edgebreaker import C, E, S, decode_connectivity, encode_connectivity
+from addon.core.edgebreaker import C, E, L, R, S, decode_connectivity, encode_connectivity
 from addon.core.mesh_chunk import canonical_faces
 from tests.conftest import GOOD_MESHES, data_path
 from tests.meshdata import load
@@ -18,6 +19,53 @@ def word(symbols):
 
 def symbols_of(text):
     return np.array([edgebreaker.SYMBOLS.index(ch) for ch in text])
+
+
+def walked_faces(symbols, n):
+    """The faces of ``symbols`` by replaying the walk on Python lists, each loop listed from its
+    gate ``a → b`` on: the reference the vectorized decoder must match, error for error."""
+    symbols = [int(s) for s in symbols]
+    if not symbols or min(symbols) < 0 or max(symbols) > S:
+        raise ValueError("it has no triangle walk or a symbol outside C, L, R, E, S")
+    if symbols.count(C) != n - 3:
+        raise ValueError(f"its triangle walk reaches {symbols.count(C) + 3} vertices, not {n}")
+    depth = np.cumsum([(s == S) - (s == E) for s in symbols])
+    if symbols[-1] != E or depth[-1] != -1 or (depth[:-1] < 0).any():
+        raise ValueError("its triangle walk does not nest (every split must close before the last loop)")
+
+    def closed_length(start):  # the length of the loop the symbols from ``start`` to their E close
+        total, open_splits = 0, 0
+        for s in symbols[start:]:
+            total += int(edgebreaker._WEIGHT[s])
+            open_splits += (s == S) - (s == E)
+            if open_splits < 0:
+                return total
+
+    loop, pending, faces, reached = [2, 1, 0], [], [[0, 1, 2]], 3
+    for t, s in enumerate(symbols):
+        a, b = loop[0], loop[1]
+        if s == C:
+            x, reached = reached, reached + 1
+            loop = [x] + loop[1:] + [a]
+        elif s in (L, R):
+            if len(loop) < 4:
+                raise ValueError(f"its triangle walk takes an {edgebreaker.SYMBOLS[s]} on a loop of {len(loop)} vertices")
+            x = loop[-1] if s == L else loop[2]
+            loop = [x] + loop[1:-1] if s == L else [a] + loop[2:]
+        elif s == E:
+            if len(loop) != 3:
+                raise ValueError(f"its triangle walk closes a loop of {len(loop)} vertices")
+            x = loop[2]
+            loop = pending.pop() if pending else loop
+        else:
+            j = closed_length(t + 1) - 1
+            if not 2 <= j <= len(loop) - 3:
+                raise ValueError(f"its triangle walk splits a loop of {len(loop)} vertices {j} vertices on")
+            x = loop[1 + j]
+            pending.append([a] + loop[1 + j:])
+            loop = [x] + loop[1:1 + j]
+        faces.append([x, a, b])
+    return np.array(faces)
 
 
 def round_trip(F, n):
@@ -101,25 +149,36 @@ def test_inconsistent_symbols_are_refused_with_a_reason(text, n, reason):
         decode_connectivity(symbols, n)
 
 
-def test_random_and_mutated_symbol_strings_only_ever_raise_value_errors():
-    V, F = icosphere(2)
-    real, _ = encode_connectivity(F, len(V))
+def test_random_and_mutated_symbol_strings_decode_as_the_walk_does():
     rng = np.random.default_rng(0)
-    decoded = 0
-    for trial in range(400):
-        if trial % 2:
-            symbols = real.astype(np.int64).copy()
-            symbols[rng.integers(len(symbols), size=rng.integers(1, 4))] = rng.integers(0, 5, size=1)
-        else:
-            symbols = rng.choice(5, size=rng.integers(1, 60), p=[0.45, 0.1, 0.3, 0.1, 0.05])
-        n = int(np.count_nonzero(symbols == C)) + 3
-        try:
-            faces = decode_connectivity(symbols, n)
-        except ValueError:
-            continue
-        decoded += 1
-        assert faces.shape == (len(symbols) + 1, 3) and faces.min() >= 0 and faces.max() < n
-    assert decoded > 0  # some mutations keep a consistent walk (a different mesh)
+    decoded = refused = 0
+    for shape in (tetrahedron(), octahedron(), icosphere(1), icosphere(2)):
+        real, _ = encode_connectivity(shape[1], len(shape[0]))
+        for trial in range(300):
+            if trial % 2:
+                symbols = real.astype(np.int64).copy()
+                symbols[rng.integers(len(symbols), size=rng.integers(1, 4))] = rng.integers(0, 5, size=1)
+            else:
+                symbols = rng.choice(5, size=rng.integers(1, 60), p=[0.45, 0.1, 0.3, 0.1, 0.05])
+            n = int(np.count_nonzero(symbols == C)) + 3
+            try:
+                expected = walked_faces(symbols, n)
+            except ValueError as error:
+                with pytest.raises(ValueError) as raised:
+                    decode_connectivity(symbols, n)
+                assert str(raised.value) == str(error)
+                refused += 1
+                continue
+            np.testing.assert_array_equal(decode_connectivity(symbols, n), expected)
+            decoded += 1
+    assert decoded > 50 and refused > 500  # some mutations keep a consistent walk (a different mesh)
+
+
+@pytest.mark.parametrize("name", GOOD_MESHES)
+def test_every_shared_mesh_decodes_face_for_face_as_the_walk_does(name):
+    V, F = load(data_path("meshes", name))
+    symbols, _ = encode_connectivity(F, len(V))
+    np.testing.assert_array_equal(decode_connectivity(symbols, len(V)), walked_faces(symbols, len(V)))
 
 
 @pytest.mark.parametrize("text, split_face, rest", [
