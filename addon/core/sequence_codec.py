@@ -786,13 +786,12 @@ class SequenceEncoder:
         try): the offsets, in ``INTERPOLATED_STEP_RATIO`` steps, whose interpolating field best
         fits what the linear prediction misses, in least squares, and the linear prediction plus
         that field (None past the interpolation's bounds, or for handles it cannot interpolate)."""
-        handle_step = step * HANDLE_STEP_RATIO
         trials = {"edited": None, "interpolated": None}
         if editable:
-            handles = predictor.handles
-            offsets = np.rint((target[handles] - linear[handles]) / handle_step).astype(np.int64)
+            handles, edited_step = predictor.handles, step * HANDLE_STEP_RATIO
+            offsets = np.rint((target[handles] - linear[handles]) / edited_step).astype(np.int64)
             try:
-                edit = predictor.predict(group, rest, linear, offsets, handle_step)
+                edit = predictor.predict(group, rest, linear, offsets, edited_step)
             except (ValueError, RuntimeError):  # collapsed triangles in the group's rest layer
                 pass
             else:
@@ -804,11 +803,11 @@ class SequenceEncoder:
             interpolation = predictor.interpolation(rest, strict=True)
         except ValueError:
             return trials
-        handle_step = step * INTERPOLATED_STEP_RATIO
-        offsets = np.rint(interpolation.fit(target - linear) / handle_step)
+        interpolated_step = step * INTERPOLATED_STEP_RATIO
+        offsets = np.rint(interpolation.fit(target - linear) / interpolated_step)
         if np.abs(offsets).max(initial=0) < 2 ** 31:
             offsets = offsets.astype(np.int64)
-            field = linear + interpolation.field(offsets * handle_step)
+            field = linear + interpolation.field(offsets * interpolated_step)
             trials["interpolated"] = self._code_residual(k, False, coefficients, field, target, step, image_ratios,
                                                          offsets, smoothed=smoothed, interpolated=True)
         return trials
