@@ -37,29 +37,31 @@ class ParallelogramPredictor:
         self.tick = np.where(level > 0, 2 * level - early, 0)
         before = lambda u: (u >= 0) & (self.tick[np.maximum(u, 0)] < self.tick[v])  # noqa: E731
         closes = before(a) & before(b) & before(c)
-        self.parallelograms = _Links(n, v[closes], np.stack([a, b, c], axis=1)[closes])
+        self.parallelograms = _Links(v[closes], np.stack([a, b, c], axis=1)[closes], self.tick)
         i, j = np.repeat(np.arange(n), np.diff(graph.indptr)), graph.indices
         has_parallelogram = np.bincount(v[closes], minlength=n) > 0
         mean = (self.tick[j] < self.tick[i]) & ~has_parallelogram[i]
-        self.neighbours = _Links(n, i[mean], j[mean][:, None])
+        self.neighbours = _Links(i[mean], j[mean][:, None], self.tick)
         self.order = np.argsort(self.tick, kind="stable")
         self.tick_ends = np.searchsorted(self.tick[self.order], np.arange(self.tick.max(initial=0) + 1), "right")
 
-    def _predict(self, q, vertices):
-        """Predictions (k, 3) of the sorted ``vertices`` (k,) from ``q``, which must hold every
-        position decoded before their tick."""
-        prediction = np.zeros((len(vertices), 3), dtype=np.int64)
+    def _add_predictions(self, q, target, ticks=None):
+        """Add to ``target`` (n, 3) the prediction from ``q`` of every vertex of ``ticks`` (a
+        slice of ticks; None: all), which needs every position decoded before them in ``q``."""
         for links, value in ((self.parallelograms, lambda ends: q[ends[:, 0]] + q[ends[:, 1]] - q[ends[:, 2]]),
                              (self.neighbours, lambda ends: q[ends[:, 0]])):
-            rows, ends, starts, count = links.of(vertices)
-            if len(rows):
-                total = np.add.reduceat(value(ends), starts, axis=0)
-                prediction[rows] = (2 * total + count[:, None]) // (2 * count[:, None])
-        return prediction
+            groups = slice(None) if ticks is None else slice(links.tick_groups[ticks.start], links.tick_groups[ticks.stop])
+            vertices, first, count = links.vertex[groups], links.first[groups], links.count[groups]
+            if len(vertices):
+                rows = slice(first[0], first[-1] + count[-1])
+                total = np.add.reduceat(value(links.ends[rows]), first - first[0], axis=0)
+                target[vertices] += (2 * total + count[:, None]) // (2 * count[:, None])
 
     def residuals(self, q):
         """``q`` (n, 3) int64 minus its prediction, every vertex at once (the encoder has them all)."""
-        return q - self._predict(q, np.arange(len(q)))
+        prediction = np.zeros_like(q)
+        self._add_predictions(q, prediction)
+        return q - prediction
 
     def positions(self, residuals):
         """Inverse of :meth:`residuals`, tick by tick; ValueError if a position would pass
@@ -67,28 +69,22 @@ class ParallelogramPredictor:
         if len(residuals) and np.abs(residuals).max() > MAX_MAGNITUDE:
             raise ValueError(f"position residuals beyond ±{MAX_MAGNITUDE}")
         q = residuals.copy()
-        for start, end in zip(self.tick_ends[:-1], self.tick_ends[1:]):
-            vertices = self.order[start:end]  # sorted: a stable sort by tick
-            q[vertices] += self._predict(q, vertices)
-            if len(vertices) and np.abs(q[vertices]).max() > MAX_MAGNITUDE:
+        for tick, (start, end) in enumerate(zip(self.tick_ends[:-1], self.tick_ends[1:]), start=1):
+            self._add_predictions(q, q, slice(tick, tick + 1))
+            if end > start and np.abs(q[self.order[start:end]]).max() > MAX_MAGNITUDE:
                 raise ValueError(f"positions beyond ±{MAX_MAGNITUDE}")
         return q
 
 
 class _Links:
-    """Each vertex's prediction links (rows of ``ends``), grouped by vertex."""
+    """Prediction links (rows of ``ends``) grouped by the vertex they predict, the vertices in
+    order of their ``tick`` (n,), then of number: ``vertex`` (g,) has the links
+    ``first:first + count``, and the vertices of tick t are ``tick_groups[t]:tick_groups[t + 1]``."""
 
-    def __init__(self, n, vertex, ends):
-        order = np.argsort(vertex, kind="stable")
-        self.vertex, self.ends = vertex[order], ends[order]
-        self.first = np.searchsorted(self.vertex, np.arange(n + 1))  # vertex u's links: first[u]:first[u + 1]
-
-    def of(self, vertices):
-        """For the sorted ``vertices``: which have links (indices into ``vertices``), their links'
-        ends stacked, where each one's links start in that stack, and how many it has."""
-        count = self.first[vertices + 1] - self.first[vertices]
-        rows = np.flatnonzero(count)
-        count = count[rows]
-        picked = np.repeat(self.first[vertices[rows]] - np.cumsum(count) + count, count) + np.arange(count.sum())
-        return rows, self.ends[picked], np.cumsum(count) - count, count
-
+    def __init__(self, vertex, ends, tick):
+        order = np.lexsort((vertex, tick[vertex]))
+        vertex, self.ends = vertex[order], ends[order]
+        self.first = np.flatnonzero(np.diff(vertex, prepend=-1))
+        self.vertex = vertex[self.first]
+        self.count = np.diff(np.append(self.first, len(vertex)))
+        self.tick_groups = np.searchsorted(tick[self.vertex], np.arange(tick.max(initial=0) + 2))

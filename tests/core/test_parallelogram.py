@@ -46,7 +46,9 @@ def test_every_vertex_but_the_roots_is_predicted_from_earlier_ticks():
     linked[predictor.parallelograms.vertex] = linked[predictor.neighbours.vertex] = True
     np.testing.assert_array_equal(linked, ~roots)
     for links in (predictor.parallelograms, predictor.neighbours):
-        assert (predictor.tick[links.ends] < predictor.tick[links.vertex][:, None]).all()
+        predicted = np.repeat(links.vertex, links.count)  # the vertex of each link
+        assert (predictor.tick[links.ends] < predictor.tick[predicted][:, None]).all()
+        assert (np.diff(predictor.tick[links.vertex]) >= 0).all()  # grouped by tick
 
 
 def test_hostile_residuals_are_refused_before_they_overflow():
