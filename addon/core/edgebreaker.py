@@ -115,18 +115,32 @@ def _subtree_ends(symbols):
     depth = np.cumsum((symbols == S).astype(np.int64) - (symbols == E))
     if symbols[-1] != E or depth[-1] != -1 or (depth[:-1] < 0).any():
         raise ValueError("its triangle walk does not nest (every split must close before the last loop)")
-    index = np.arange(count)
-    keys = (depth + 1) * (count + 1) + index
-    by_key = np.argsort(keys, kind="stable")
-    depth_before = np.concatenate([[0], depth[:-1]])
-    return by_key[np.searchsorted(keys[by_key], depth_before * (count + 1) + index)]
+    by_depth = np.argsort(depth, kind="stable")  # by depth, then index
+    sorted_keys = (depth[by_depth] + 1) * (count + 1) + by_depth
+    depth[1:] = depth[:-1]  # the count before each symbol
+    depth[0] = 0
+    return by_depth[np.searchsorted(sorted_keys, depth * (count + 1) + np.arange(count))]
 
 
-def _refuse_first_bad_loop(symbols, loop, split):
-    """ValueError for the first symbol its ``loop`` length (k,) cannot take: an L or R on a loop
-    of 3, an E on a loop of other than 3, an S ``split`` (k,) vertices on that is not inside it."""
+def _check_loops(symbols, end, first_end):
+    """ValueError for the first symbol its loop cannot take: an L or R on a loop of 3, an E on
+    a loop of other than 3, an S whose split vertex is not inside its loop.
+
+    ``end`` and ``first_end`` (k,): the last symbol of each one's subtree and of its first
+    child's (itself when it has none)."""
+    count = len(symbols)
+    total = np.cumsum(_WEIGHT[symbols])
+    closes = total[end] - np.concatenate([[0], total[:-1]])  # the length of the loop each subtree closes
+    is_s = symbols == S
+    split = np.where(is_s, closes[np.minimum(np.arange(1, count + 1), count - 1)] - 1, 0)  # x: split vertices after b
+    # Inside a split's first part the walk's loop is the length the subtree closes; elsewhere
+    # it is off by as much as the whole walk's closing length is off the first loop's 3.
+    inside_split = np.zeros(count + 1, dtype=np.int64)
+    np.add.at(inside_split, np.flatnonzero(is_s) + 1, 1)
+    np.add.at(inside_split, first_end[is_s] + 1, -1)
+    loop = closes + np.where(np.cumsum(inside_split[:-1]) > 0, 0, 3 - total[-1])
     side = (symbols == L) | (symbols == R)
-    bad = (side & (loop < 4)) | ((symbols == E) & (loop != 3)) | ((symbols == S) & ((split < 2) | (split > loop - 3)))
+    bad = (side & (loop < 4)) | ((symbols == E) & (loop != 3)) | (is_s & ((split < 2) | (split > loop - 3)))
     if not bad.any():
         return
     i = int(np.argmax(bad))
@@ -138,6 +152,39 @@ def _refuse_first_bad_loop(symbols, loop, split):
     raise ValueError(f"its triangle walk takes an {SYMBOLS[symbol]} on a loop of {length} vertices")
 
 
+def _boundary(symbols, end, first_end):
+    """Positions of each triangle's ``x``, ``a`` and ``b`` (k,) on the boundary of the cut-open
+    mesh: the first gate's ``b`` at 0, then every tip ``x`` after its first subtree's tips and
+    before its second's, the first gate's ``a`` at k + 1 and vertex 0 at k + 2."""
+    index = np.arange(len(symbols))
+    tip = np.empty(len(symbols), dtype=np.int64)
+    tip[np.lexsort((-index, first_end))] = 1 + index
+    second_size = np.where(symbols == S, end - first_end, np.where(symbols == R, end - index, 0))
+    return tip, tip + second_size + 1, tip - 1 - (first_end - index)
+
+
+def _glued_vertices(symbols, tip, n):
+    """The vertex number (k + 3,) at each boundary position: the boundary walks around the
+    spanning tree of the cut edges, each step of an L, R or E triangle glued to a later one as
+    brackets match, so a position is the vertex the last opening step at its depth reached."""
+    ring = len(symbols) + 3
+    opens = np.zeros(ring, dtype=bool)  # boundary step q → q + 1
+    opens[tip[(symbols == R) | (symbols == E)] - 1] = True
+    opens[tip[(symbols == L) | (symbols == E)]] = True
+    depth = np.zeros(ring, dtype=np.int64)
+    np.cumsum(np.where(opens[:-1], 1, -1), out=depth[1:])
+    by_depth = np.argsort(depth, kind="stable")
+    arrives = np.concatenate([[True], opens[:-1]])[by_depth]  # reached by an opening step
+    corner = np.empty(ring, dtype=np.int64)  # which vertex of the cut tree a position is
+    corner[by_depth] = np.cumsum(arrives) - 1
+    numbered = np.concatenate([[0], tip[symbols == C], [ring - 2, ring - 1]])  # b, the C tips, a, vertex 0
+    if corner.max() != n - 1 or len(np.unique(corner[numbered])) != n:  # defensive: the loop checks exclude it
+        raise ValueError("its triangle walk glues its boundary inconsistently")
+    number = np.empty(n, dtype=np.int64)
+    number[corner[numbered]] = np.concatenate([[1], np.arange(3, n), [2, 0]])
+    return number[corner]
+
+
 def decode_connectivity(symbols, n):
     """Faces (len(symbols) + 1, 3) int64 in walk numbers from Edgebreaker ``symbols``.
 
@@ -147,48 +194,18 @@ def decode_connectivity(symbols, n):
     symbols = np.asarray(symbols)
     if not len(symbols) or symbols.min() < 0 or symbols.max() > S:
         raise ValueError("it has no triangle walk or a symbol outside C, L, R, E, S")
-    symbols = symbols.astype(np.int64)
+    symbols = symbols.astype(np.int8)
     if np.count_nonzero(symbols == C) != n - 3:
         raise ValueError(f"its triangle walk reaches {np.count_nonzero(symbols == C) + 3} vertices, not {n}")
-    count, index = len(symbols), np.arange(len(symbols))
     end = _subtree_ends(symbols)
-    is_s, child = symbols == S, np.minimum(index + 1, count - 1)
-    has_first = (symbols == C) | (symbols == L) | is_s  # a child across x → b, walked first
-    first_end = np.where(has_first, end[child], index)
-
-    total = np.cumsum(_WEIGHT[symbols])
-    closes = total[end] - np.concatenate([[0], total[:-1]])  # the length of the loop each subtree closes
-    split = np.where(is_s, closes[child] - 1, 0)  # x is that many vertices after b on an S's loop
-    # Inside a split's first part the walk's loop is the length the subtree closes; elsewhere
-    # it is off by as much as the whole walk's closing length is off the first loop's 3.
-    inside_split = np.zeros(count + 1, dtype=np.int64)
-    np.add.at(inside_split, index[is_s] + 1, 1)
-    np.add.at(inside_split, first_end[is_s] + 1, -1)
-    loop = closes + np.where(np.cumsum(inside_split[:-1]) > 0, 0, 3 - total[-1])
-    _refuse_first_bad_loop(symbols, loop, split)
-
-    # The cut-open mesh's boundary from the first gate's b (position 0) to its a (count + 1),
-    # then vertex 0: every tip x after its first subtree's tips and before its second's.
-    tip = np.empty(count, dtype=np.int64)
-    tip[np.lexsort((-index, first_end))] = 1 + index
-    size_second = np.where(is_s, end - first_end, np.where(symbols == R, end - index, 0))
-    b, a = tip - 1 - (first_end - index), tip + size_second + 1
-    ring = count + 3
-    opens = np.zeros(ring, dtype=bool)  # boundary step q → q + 1 glued to a later step
-    opens[tip[(symbols == R) | (symbols == E)] - 1] = True
-    opens[tip[(symbols == L) | (symbols == E)]] = True
-    depth = np.concatenate([[0], np.cumsum(np.where(opens, 1, -1))[:-1]])
-    arrives = np.concatenate([[True], opens[:-1]])  # a boundary position reached by an opening step
-    by_depth = np.lexsort((np.arange(ring), depth))
-    corner = np.empty(ring, dtype=np.int64)  # which of the cut spanning tree's vertices a position is
-    corner[by_depth] = np.cumsum(arrives[by_depth]) - 1
-    numbered = np.concatenate([[0], tip[symbols == C], [count + 1, count + 2]])
-    if corner.max() != n - 1 or len(np.unique(corner[numbered])) != n:  # defensive: the checks above exclude it
-        raise ValueError("its triangle walk glues its boundary inconsistently")
-    number = np.empty(n, dtype=np.int64)
-    number[corner[numbered]] = np.concatenate([[1], np.arange(3, n), [2, 0]])
-    vertex = number[corner]
-    faces = np.empty((count + 1, 3), dtype=np.int64)
+    has_first = (symbols == C) | (symbols == L) | (symbols == S)  # a child across x → b, walked first
+    first_end = np.where(has_first, end[np.minimum(np.arange(1, len(symbols) + 1), len(symbols) - 1)],
+                         np.arange(len(symbols)))
+    _check_loops(symbols, end, first_end)
+    tip, a, b = _boundary(symbols, end, first_end)
+    del end, first_end
+    vertex = _glued_vertices(symbols, tip, n)
+    faces = np.empty((len(symbols) + 1, 3), dtype=np.int64)
     faces[0] = 0, 1, 2
-    faces[1:] = np.stack([vertex[tip], vertex[a], vertex[b]], axis=1)
+    faces[1:, 0], faces[1:, 1], faces[1:, 2] = vertex[tip], vertex[a], vertex[b]
     return faces
