@@ -34,8 +34,9 @@ SUBPIXEL_BITS = 2  # sequence streams: a quarter pixel, the image side's bits + 
 # vertex order kinds: Edgebreaker from version 7; 3 (version 11) is its walk with the order as a Lehmer number
 _IDENTITY, _TRAVERSAL, _EDGEBREAKER, _LEHMER_WALK = 0, 1, 2, 3
 _LEHMER_VERSION = 11
-# A walk decodes one Python step per triangle (about 1.2 µs): up to 2^19 vertices that is at most
-# about 1.2 s, and larger meshes use the vectorized fan coder, so no small stream can ask for more.
+# The walk's bound since format version 7, which readers keep. Its decoder is array operations
+# (a 655k-vertex icosphere: 0.4 s, 103 MiB at peak) but its encoder one Python step per
+# triangle; larger meshes keep the fan coder.
 MAX_WALKED_VERTICES = 1 << 19
 _STEPS, _LEVELS, _NO_POSITIONS = 0, 1, 2  # position kinds (none: version 8 sequence streams without image layers)
 NO_POSITIONS = struct.pack("<B", _NO_POSITIONS)
