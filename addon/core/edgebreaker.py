@@ -33,8 +33,9 @@ The decoder needs no walk: every step is a sort or a cumulative sum over all sym
   boundary step of an L, R or E triangle is glued to a later one, the way brackets match, so a
   boundary position is the vertex first reached at its bracket depth by the last opening step.
 
-Horse (97k triangles): encode 0.34 s with its mesh checks; decode 29 ms, against 63 ms for a
-Python walk of the loops (stop 39's decoder).
+Horse (97k triangles): encode 0.34 s with its mesh checks, decode 12 ms. Stop 39's decoder
+replayed the walk on the loops, one Python step per triangle and more to reach a split's
+vertex: 56 ms on the horse, 12 s on a 164k-vertex icosphere (0.05 s now).
 """
 
 import numpy as np

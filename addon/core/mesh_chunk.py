@@ -35,7 +35,7 @@ SUBPIXEL_BITS = 2  # sequence streams: a quarter pixel, the image side's bits + 
 _IDENTITY, _TRAVERSAL, _EDGEBREAKER, _LEHMER_WALK = 0, 1, 2, 3
 _LEHMER_VERSION = 11
 # The walk's bound since format version 7, which readers keep. Its decoder is array operations
-# (a 655k-vertex icosphere: 0.4 s, 103 MiB at peak) but its encoder one Python step per
+# (a 655k-vertex icosphere: 0.2 s, 103 MiB at peak) but its encoder one Python step per
 # triangle; larger meshes keep the fan coder.
 MAX_WALKED_VERTICES = 1 << 19
 _STEPS, _LEVELS, _NO_POSITIONS = 0, 1, 2  # position kinds (none: version 8 sequence streams without image layers)
