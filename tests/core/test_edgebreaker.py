@@ -2,12 +2,14 @@
 mesh, and a decoder that refuses inconsistent symbol strings with a reason and gives, face for
 face and error for error, what a replay of the walk gives."""
 
+import tracemalloc
+
 import numpy as np
 import pytest
 
 from addon.core import edgebreaker
 from addon.core.edgebreaker import C, E, L, R, S, decode_connectivity, encode_connectivity
-from addon.core.mesh_chunk import canonical_faces
+from addon.core.mesh_chunk import MAX_WALKED_VERTICES, canonical_faces
 from tests.conftest import GOOD_MESHES, data_path
 from tests.meshdata import load
 from tests.shapes import disjoint_union, icosphere, octahedron, remove_faces, tetrahedron, torus
@@ -179,6 +181,21 @@ def test_every_shared_mesh_decodes_face_for_face_as_the_walk_does(name):
     V, F = load(data_path("meshes", name))
     symbols, _ = encode_connectivity(F, len(V))
     np.testing.assert_array_equal(decode_connectivity(symbols, len(V)), walked_faces(symbols, len(V)))
+
+
+def test_a_walk_at_the_vertex_limit_decodes_in_bounded_memory():
+    # long loops split many times over, which a replay of the walk on the loops paid for in time
+    n = MAX_WALKED_VERTICES
+    splits = n // 4
+    symbols = np.array([C] * (n - 3) + [S, E] * splits + [R] * (n - 3 - 2 * splits) + [E], dtype=np.uint8)
+    tracemalloc.start()
+    try:
+        faces = decode_connectivity(symbols, n)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert faces.shape == (2 * n - 4, 3) and faces.min() == 0 and faces.max() == n - 1
+    assert peak < 4 * faces.nbytes  # 82 MiB for 24 MiB of faces
 
 
 @pytest.mark.parametrize("text, split_face, rest", [
