@@ -133,7 +133,7 @@ def _check_loops(symbols, end, first_end):
     total = np.cumsum(_WEIGHT[symbols])
     closes = total[end] - np.concatenate([[0], total[:-1]])  # the length of the loop each subtree closes
     is_s = symbols == S
-    split = np.where(is_s, closes[np.minimum(np.arange(1, count + 1), count - 1)] - 1, 0)  # x: split vertices after b
+    split = np.where(is_s, np.append(closes[1:], 0) - 1, 0)  # an S's x is this many vertices after b
     # Inside a split's first part the walk's loop is the length the subtree closes; elsewhere
     # it is off by as much as the whole walk's closing length is off the first loop's 3.
     inside_split = np.zeros(count + 1, dtype=np.int64)
@@ -200,8 +200,7 @@ def decode_connectivity(symbols, n):
         raise ValueError(f"its triangle walk reaches {np.count_nonzero(symbols == C) + 3} vertices, not {n}")
     end = _subtree_ends(symbols)
     has_first = (symbols == C) | (symbols == L) | (symbols == S)  # a child across x → b, walked first
-    first_end = np.where(has_first, end[np.minimum(np.arange(1, len(symbols) + 1), len(symbols) - 1)],
-                         np.arange(len(symbols)))
+    first_end = np.where(has_first, np.append(end[1:], 0), np.arange(len(symbols)))  # that child is the next symbol
     _check_loops(symbols, end, first_end)
     tip, a, b = _boundary(symbols, end, first_end)
     del end, first_end
