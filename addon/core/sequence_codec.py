@@ -632,11 +632,13 @@ class SequenceEncoder:
         """
         positions_bits = 8 * (len(self.mesh_payload) - len(self.bare_mesh_payload))
         shared = {}  # both passes' handle predictions share their factorizations and interpolations
+        plain_intra = {}  # and the intra layers the first pass gave no image part
         encoded, saved_bits = self._encode(frames, step, image_ratios=image_ratios,
                                            give_up_below=positions_bits if image_ratios else 0, shared=shared,
-                                           **options)
+                                           plain_intra=plain_intra, **options)
         if encoded is None or (any(info.image_ratio for info in encoded.layers) and saved_bits < positions_bits):
-            plain, _ = self._encode(frames, step, image_ratios=(), shared=shared, **options)
+            plain, _ = self._encode(frames, step, image_ratios=(), shared=shared, plain_intra=plain_intra,
+                                    **options)
             if encoded is None or len(plain.data) < len(encoded.data):
                 plain.dropped_images = True
                 return plain
@@ -644,11 +646,15 @@ class SequenceEncoder:
 
     def _encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
                 image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None,
-                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING, give_up_below=0, shared=None):
+                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING, give_up_below=0, shared=None,
+                plain_intra=None):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``: ``(EncodedSequence, the bits
         its image layers saved by the entropy estimate)``; ``(None, those bits)`` once, from the
         third layer on, twice their rate so far over every layer stays below ``give_up_below``.
-        ``shared``: the handle predictor's cache (see :class:`_HandlePredictor`).
+        ``shared``: the handle predictor's cache (see :class:`_HandlePredictor`). ``plain_intra``:
+        {layer: what :meth:`_code_residual` returned} for intra layers coded without an image part,
+        which a later pass without image layers takes as they are (the armadillo bend's rest
+        layer: 83 of the second pass's 700 ms); this pass adds its own.
 
         ``smoothing``: neighbour-averaging passes over the differences an inter layer is
         predicted from (0: the raw decoded layers, as format version 4 predicts).
@@ -668,6 +674,7 @@ class SequenceEncoder:
         message)`` is called after each layer.
         """
         frames = np.asarray(frames, dtype=np.float64)
+        plain_intra = {} if plain_intra is None else plain_intra
         if mode not in MODES:
             raise ValueError(f"unknown sequence mode '{mode}' (choose from {', '.join(MODES)})")
         if not (np.isfinite(step) and step > 0):
@@ -707,11 +714,11 @@ class SequenceEncoder:
                     raise ValueError(f"layer {k} cannot be model-coded on layer {model.reference} (it is intra, "
                                      "or its rest layer is not an earlier geometry-coded layer)")
                 key = model.key()
-                shared = first_with_key.get(key)
-                if shared is None:
+                first = first_with_key.get(key)
+                if first is None:
                     first_with_key[key] = k
                     model = self._trained_model(model, frames[model.reference])
-                payload = model_layers.payload(k, model, shared)
+                payload = model_layers.payload(k, model, first)
                 decoded[k] = model_layers.regenerate(model, decoded[model.reference], self.faces, deformers)
                 data += owv_stream.chunk("MODL", payload)
                 infos.append(LayerInfo(k, False, 0.0, len(payload) + 12, len(data), model=True))
@@ -723,9 +730,14 @@ class SequenceEncoder:
                 else:
                     group, *_ = indices = _reference_indices(k, header, models)
                     coefficients, prediction, smoothed = _best_predictor(indices, decoded, smoother, target, step)
-                payload, decoded[k], ratio, saved = self._code_residual(
-                    k, intra, coefficients, prediction, target, step, image_ratios, fine=intra and mode == "inter",
-                    smoothed=smoothed)
+                if intra and k in plain_intra:
+                    payload, decoded[k], ratio, saved = plain_intra[k]
+                else:
+                    payload, decoded[k], ratio, saved = self._code_residual(
+                        k, intra, coefficients, prediction, target, step, image_ratios,
+                        fine=intra and mode == "inter", smoothed=smoothed)
+                    if intra and not ratio:  # from its frame alone: a pass without image layers codes it the same
+                        plain_intra[k] = payload, decoded[k].copy(), ratio, saved
                 if predictor is not None and intra and k + 1 < len(frames) and not _is_intra(k + 1, header):
                     predictor.prepare(k, decoded[k])  # the group's inter layers may try handles
                 tries = [] if predictor is None or intra else [

@@ -88,6 +88,22 @@ def test_coding_with_image_layers_stops_once_they_cannot_pay_for_the_positions(s
     assert encoder.encode(frames, 1e-3).data == plain.data
 
 
+def test_a_pass_without_image_layers_takes_the_intra_layers_the_first_coded_without_one(sphere, encoder,
+                                                                                       monkeypatch):
+    """An intra layer is coded from its frame alone; here layers 1 and 5 take image parts, so the
+    sequence is coded twice, and intra layers 0 and 4 once each."""
+    frames = wobble(sphere[0])
+    with_images, _ = encoder._encode(frames, 1e-3, key_interval=4)
+    assert [info.image_ratio > 0 for info in with_images.layers] == [False, True, False, False] * 2
+    plain, _ = encoder._encode(frames, 1e-3, key_interval=4, image_ratios=())
+    coded, code_residual = [], sc.SequenceEncoder._code_residual
+    monkeypatch.setattr(sc.SequenceEncoder, "_code_residual",
+                        lambda self, k, intra, *a, **kw: coded.append((k, intra)) or code_residual(self, k, intra, *a, **kw))
+    encoded = encoder.encode(frames, 1e-3, key_interval=4)
+    assert encoded.dropped_images and encoded.data == plain.data
+    assert sorted(k for k, intra in coded if intra) == [0, 4]
+
+
 def test_an_encodes_two_passes_share_the_handle_editors_factorization(sphere):
     V, F = sphere[0], sphere[1]
     editors = {}
