@@ -81,10 +81,14 @@ def encode(symbols, lengths):
 
 def decode(data, bit_count, count, lengths):
     """``count`` symbols (count,) from :func:`encode`'s output; ValueError unless the codes
-    fill exactly ``bit_count`` bits of ``data``."""
+    fill exactly ``bit_count`` bits of ``data`` (None: they end in its last byte, as a container
+    that sends only the byte length implies; format version 14)."""
     lengths = np.asarray(lengths, dtype=np.int64)
     codes = canonical_codes(lengths)
-    if (len(data) != (bit_count + 7) // 8 or not count <= bit_count <= MAX_LENGTH * count
+    exact = bit_count is not None
+    if not exact:
+        bit_count = 8 * len(data)  # codes past the real end run into the zero padding, then the end
+    if (len(data) != (bit_count + 7) // 8 or not count <= bit_count <= MAX_LENGTH * count + (0 if exact else 7)
             or bit_count >= 1 << 30):  # positions plus a code length stay within int32
         raise ValueError(f"a Huffman block of {len(data)} bytes cannot hold {count} codes in {bit_count} bits")
     if count == 0:
@@ -115,6 +119,9 @@ def decode(data, bit_count, count, lengths):
         starts = np.concatenate([starts, jump[starts]])
         jump = jump[jump]
     starts = starts[:count]
-    if starts.max() >= bit_count or (size[starts] == 0).any() or starts[-1] + size[starts[-1]] != bit_count:
-        raise ValueError(f"a Huffman block does not hold {count} codes in exactly {bit_count} bits")
+    end = starts[-1] + size[starts[-1]] if starts.max() < bit_count else bit_count + 1
+    if (size[starts[starts < bit_count]] == 0).any() or not (
+            end == bit_count if exact else bit_count - 8 < end <= bit_count):
+        raise ValueError(f"a Huffman block does not hold {count} codes in exactly {bit_count} bits" if exact else
+                         f"a Huffman block does not hold {count} codes ending in its last of {len(data)} bytes")
     return table_symbol[window[starts]]

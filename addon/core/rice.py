@@ -27,8 +27,10 @@ def best_k(u):
     return best
 
 
-def encode(u, k):
-    """``u`` (n,) unsigned → ``u8 k, u32 unary bits`` + packed unary stream + packed remainders."""
+def encode(u, k, compact=True):
+    """``u`` (n,) unsigned → ``u8 k`` (then ``u32 unary bits`` unless ``compact``) + packed unary
+    stream + packed remainders. A compact code's length, which its container sends, implies
+    the unary bit count (format version 14)."""
     u = np.asarray(u, dtype=np.uint64)
     quotient = (u >> np.uint64(k)).astype(np.int64)
     ends = np.cumsum(quotient + 1) - 1
@@ -36,22 +38,33 @@ def encode(u, k):
     unary[ends] = 1
     shifts = np.arange(k - 1, -1, -1, dtype=np.uint64)
     remainder = ((u[:, None] >> shifts[None, :]) & np.uint64(1)).astype(np.uint8).ravel()
-    return struct.pack("<BI", k, len(unary)) + np.packbits(unary).tobytes() + np.packbits(remainder).tobytes()
+    head = struct.pack("<B", k) if compact else struct.pack("<BI", k, len(unary))
+    return head + np.packbits(unary).tobytes() + np.packbits(remainder).tobytes()
 
 
-def decode(data, count):
+def decode(data, count, compact=True):
     """Exactly ``count`` values from :func:`encode`'s bytes; ValueError when they do not fit."""
-    if len(data) < 5:
+    head = 1 if compact else 5
+    if len(data) < head:
         raise ValueError("Rice stream is too short")
-    k, bits = struct.unpack_from("<BI", data)
-    unary_bytes, remainder_bytes = (bits + 7) // 8, (count * k + 7) // 8
-    if k > MAX_K or len(data) != 5 + unary_bytes + remainder_bytes:
+    k = data[0]
+    remainder_bytes = (count * k + 7) // 8
+    if compact:  # the unary stream is what the remainders leave, up to its last one
+        unary_bytes = len(data) - head - remainder_bytes
+        unary = np.unpackbits(np.frombuffer(data, dtype=np.uint8, count=max(unary_bytes, 0), offset=head))
+        ones = np.flatnonzero(unary)
+        bits = int(ones[-1]) + 1 if len(ones) else 0
+    else:
+        (bits,) = struct.unpack_from("<I", data, 1)
+        unary_bytes = (bits + 7) // 8
+    if k > MAX_K or unary_bytes != (bits + 7) // 8 or len(data) != head + unary_bytes + remainder_bytes:
         raise ValueError(f"Rice stream of {len(data)} bytes does not hold {count} values with k = {k}")
-    unary = np.unpackbits(np.frombuffer(data, dtype=np.uint8, count=unary_bytes, offset=5))[:bits]
-    ends = np.flatnonzero(unary)
+    if not compact:
+        unary = np.unpackbits(np.frombuffer(data, dtype=np.uint8, count=unary_bytes, offset=head))
+    ends = np.flatnonzero(unary[:bits])
     if len(ends) != count or (count and ends[-1] != bits - 1):
         raise ValueError(f"Rice stream holds {len(ends)} values, expected {count}")
     quotient = np.diff(ends, prepend=-1) - 1
-    remainder = np.unpackbits(np.frombuffer(data, dtype=np.uint8, offset=5 + unary_bytes))[:count * k]
+    remainder = np.unpackbits(np.frombuffer(data, dtype=np.uint8, offset=head + unary_bytes))[:count * k]
     low = remainder.reshape(count, k).astype(np.uint64) << np.arange(k - 1, -1, -1, dtype=np.uint64)
     return (quotient.astype(np.uint64) << np.uint64(k)) | low.sum(axis=1, dtype=np.uint64)

@@ -41,6 +41,7 @@ def test_round_trip_is_exact_and_near_the_entropy(seed):
     lengths = huffman.code_lengths(counts)
     bit_count, data = huffman.encode(symbols, lengths)
     np.testing.assert_array_equal(huffman.decode(data, bit_count, len(symbols), lengths), symbols)
+    np.testing.assert_array_equal(huffman.decode(data, None, len(symbols), lengths), symbols)  # ends implied
     share = counts[counts > 0] / len(symbols)
     entropy = -np.sum(counts[counts > 0] * np.log2(share))
     assert entropy <= bit_count < entropy + len(symbols)  # Huffman: less than one bit over per value
@@ -65,3 +66,19 @@ def test_blocks_that_do_not_fill_their_bits_exactly_are_refused():
     incomplete = np.array([2, 2, 0])  # codes 00 and 01: a block starting 1… holds no code
     with pytest.raises(ValueError):
         huffman.decode(bytes([0b10000000]), 2, 1, incomplete)
+
+
+def test_blocks_whose_codes_do_not_end_in_their_last_byte_are_refused():
+    """Without a bit count (format version 14) the codes must end in the block's last byte."""
+    lengths = np.array([1, 2, 2])
+    _, data = huffman.encode([0, 1, 2, 0], lengths)  # 0 10 11 0: 6 bits, then 2 of padding
+    assert huffman.decode(data, None, 4, lengths).tolist() == [0, 1, 2, 0]
+    assert huffman.decode(data, None, 3, lengths).tolist() == [0, 1, 2]  # the count says where the codes end
+    assert huffman.decode(data, None, 6, lengths).tolist() == [0, 1, 2, 0, 0, 0]  # …and reads padding as codes
+    with pytest.raises(ValueError, match="last of 1 bytes"):
+        huffman.decode(data, None, 7, lengths)  # past the padding
+    with pytest.raises(ValueError, match="last of 2 bytes"):
+        huffman.decode(data + b"\0", None, 4, lengths)  # a trailing byte
+    assert len(huffman.decode(b"", None, 0, lengths)) == 0
+    with pytest.raises(ValueError):
+        huffman.decode(b"\0", None, 0, lengths)

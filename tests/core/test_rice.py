@@ -6,13 +6,14 @@ import pytest
 from addon.core import rice
 
 
+@pytest.mark.parametrize("compact", [True, False])  # False: the u32 unary bit count before version 14
 @pytest.mark.parametrize("scale", [0.3, 3.0, 300.0])
-def test_round_trip_of_geometric_values(scale):
+def test_round_trip_of_geometric_values(scale, compact):
     u = np.random.default_rng(0).geometric(1 / (1 + scale), size=5000).astype(np.uint64) - np.uint64(1)
     k, bits = rice.best_k(u)
-    data = rice.encode(u, k)
-    np.testing.assert_array_equal(rice.decode(data, len(u)), u)
-    assert len(data) == 5 + (bits - len(u) * k + 7) // 8 + (len(u) * k + 7) // 8
+    data = rice.encode(u, k, compact)
+    np.testing.assert_array_equal(rice.decode(data, len(u), compact), u)
+    assert len(data) == (1 if compact else 5) + (bits - len(u) * k + 7) // 8 + (len(u) * k + 7) // 8
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -27,24 +28,31 @@ def test_best_k_is_the_exhaustive_minimum(seed):
 def test_hand_checked_bits():
     # k = 1: 0 → "1"|"0", 3 → "01"|"1", 2 → "01"|"0": unary 1 01 01 = 10101, remainders 010
     data = rice.encode(np.array([0, 3, 2], dtype=np.uint64), 1)
-    assert data[5] == 0b10101000 and data[6] == 0b01000000
+    assert data == bytes([1, 0b10101000, 0b01000000])
+    assert rice.encode(np.array([0, 3, 2], dtype=np.uint64), 1, compact=False) == bytes([1, 5, 0, 0, 0]) + data[1:]
     assert rice.best_k(np.zeros(10, dtype=np.uint64)) == (0, 10)
 
 
-def test_empty_and_bad_streams():
-    assert len(rice.decode(rice.encode(np.zeros(0, dtype=np.uint64), 2), 0)) == 0
-    data = rice.encode(np.arange(20, dtype=np.uint64), 2)
+@pytest.mark.parametrize("compact", [True, False])
+def test_empty_and_bad_streams(compact):
+    assert len(rice.decode(rice.encode(np.zeros(0, dtype=np.uint64), 2, compact), 0, compact)) == 0
+    data = rice.encode(np.arange(20, dtype=np.uint64), 2, compact)
+    for count in (19, 21, 0):
+        with pytest.raises(ValueError):
+            rice.decode(data, count, compact)
     with pytest.raises(ValueError):
-        rice.decode(data, 21)
+        rice.decode(data[:-1], 20, compact)
     with pytest.raises(ValueError):
-        rice.decode(data[:-1], 20)
+        rice.decode(data + b"\0", 20, compact)  # a byte more than the code
     with pytest.raises(ValueError):
-        rice.decode(b"\x11" + data[1:], 20)  # k beyond the limit
+        rice.decode(b"\x11" + data[1:], 20, compact)  # k beyond the limit
+    with pytest.raises(ValueError, match="too short"):
+        rice.decode(b"", 0, compact)
     rng = np.random.default_rng(1)
     for _ in range(200):
         mutated = bytearray(data)
         mutated[rng.integers(0, len(data))] ^= 1 << int(rng.integers(0, 8))
         try:
-            assert len(rice.decode(bytes(mutated), 20)) == 20
+            assert len(rice.decode(bytes(mutated), 20, compact)) == 20
         except ValueError:
             pass
