@@ -9,13 +9,14 @@ import struct
 import zlib
 
 MAGIC = b"OWV\x00"
-VERSION = 13  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
+VERSION = 14  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
 # 5: sequence predictors on smoothed layer differences (SEQH smoothing byte); 6: Huffman-coded triples;
 # 7: MESH connectivity as Edgebreaker symbols; 8: a sequence's MESH without positions (no image layer);
 # 9: MODL chunks carry the trained wavelet network and the rotations' start; 10: quantized predictor coefficients;
 # 11: intra layers as parallelogram-predicted integer positions; 12: handle offsets interpolated (FRAM flag 64);
-# 13: integer blocks of zero-triple runs, interpolated handle offsets in half steps
-READABLE = (4, 5, 6, 7, 8, 9, 10, 11, 12, 13)  # version 4 to 12 streams still decode exactly as they did
+# 13: integer blocks of zero-triple runs, interpolated handle offsets in half steps;
+# 14: integer blocks with varint lengths, their Rice and Huffman codes' bit counts implied by their ends
+READABLE = (4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14)  # version 4 to 13 streams still decode exactly as they did
 MAX_CHUNK = 1 << 30
 
 
@@ -92,3 +93,22 @@ class Reader:
     def blob(self):
         (length,) = self.unpack("<I")
         return self.take(length)
+
+    def varint(self):
+        """An unsigned LEB128 int of at most 5 bytes (a chunk's lengths fit 32 bits), in its shortest form."""
+        value = 0
+        for position in range(5):
+            (byte,) = self.take(1)
+            value |= (byte & 0x7F) << 7 * position
+            if byte < 0x80:
+                if byte == 0 and position:
+                    raise OwvError(f"{self.what} chunk has a varint with a needless zero byte")
+                return value
+        raise OwvError(f"{self.what} chunk has a varint longer than 5 bytes")
+
+    def block(self):
+        """An integer block's bytes (kind byte, varint length, payload; format version 14), undecoded."""
+        start = self.offset
+        self.take(1)
+        self.take(self.varint())
+        return self.data[start:self.offset]

@@ -176,6 +176,7 @@ _ESCAPE = _BASE ** _GROUP  # the symbol of a triple with a larger value (27)
 _RUNS = 0x21  # kind byte of a block of zero-triple runs and the triples between them (format version 13)
 PLAIN_KINDS = frozenset((1, 2, 4, _RICE))
 _RUN_BLOCKS = 13  # the first format version whose integer blocks may be runs
+_COMPACT_BLOCKS = 14  # the first whose blocks send varint lengths and leave their codes' bit counts implied
 
 
 def block_kinds(version):
@@ -183,10 +184,15 @@ def block_kinds(version):
     return PLAIN_KINDS | ({_TRIPLES} if version >= 6 else set()) | ({_RUNS} if version >= _RUN_BLOCKS else set())
 
 
+def _block(kind, packed):
+    """An integer block: its kind byte, the payload's length as a varint, the payload."""
+    return bytes([kind]) + varint.encode([len(packed)]) + packed
+
+
 def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KINDS):
-    """Signed ints (k,) → kind byte, u32 length, then whichever of ``kinds`` (Rice always among
-    them) is smallest: raw LZMA2 of the narrowest little-endian array, a Rice code of the
-    zigzagged values, or (k a multiple of 3) a Huffman code of the triples
+    """Signed ints (k,) → an integer block (:func:`_block`) of whichever of ``kinds`` (Rice
+    always among them) is smallest: raw LZMA2 of the narrowest little-endian array, a Rice
+    code of the zigzagged values, or (k a multiple of 3) a Huffman code of the triples
     (:func:`_pack_huffman`) or the runs of zero triples (:func:`_pack_runs`). ``escapes``: the
     kinds a Huffman block's escaped triples may take."""
     values = np.asarray(values, dtype=np.int64).ravel()
@@ -197,10 +203,10 @@ def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KIND
     packed = varint.pack(values.astype(f"<i{width}").tobytes(), width) if width in kinds else None
     zigzagged = varint.zigzag(values)
     k, bits = rice.best_k(zigzagged)
-    if packed is None or bits // 8 + 7 < len(packed):  # 5 header bytes and up to 2 bytes of padding bound it
+    if packed is None or bits // 8 + 3 < len(packed):  # its k byte and up to 2 bytes of padding bound it
         width, packed = _RICE, rice.encode(zigzagged, k)
-    # a Huffman block spends at least a bit per triple, its code lengths and its bit count
-    if _TRIPLES in kinds and values.size % _GROUP == 0 and values.size / _GROUP / 8 + 18 < len(packed):
+    # a Huffman block spends at least a bit per triple, its code lengths and an escapes block
+    if _TRIPLES in kinds and values.size % _GROUP == 0 and values.size / _GROUP / 8 + 17 < len(packed):
         coded = _pack_huffman(values, escapes)
         if len(coded) < len(packed):
             width, packed = _TRIPLES, coded
@@ -208,7 +214,7 @@ def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KIND
         coded = _pack_runs(values)
         if coded is not None and len(coded) < len(packed):
             width, packed = _RUNS, coded
-    return struct.pack("<BI", width, len(packed)) + packed
+    return _block(width, packed)
 
 
 def _pack_huffman(values, escapes=PLAIN_KINDS):
@@ -221,16 +227,17 @@ def _pack_huffman(values, escapes=PLAIN_KINDS):
     (elastic cow's vertex residuals at Draco 8-bit's psnr: order-0 entropy 32.6 KB, LZMA
     42.5 KB, triples 33.8 KB; a radius of 2, or single values within ±7, gained < 0.2 % at
     finer steps). Layout: 14 bytes of 4-bit code lengths (two symbols per byte, high nibble
-    first), u32 bit count, the codes (MSB first, zero-padded to a byte), the escaped triples'
-    block."""
+    first), the escaped triples' block, then the codes (MSB first, zero-padded to a byte) to
+    the block's end, which implies their bit count (before format version 14: a u32 bit count
+    and the codes came before the escapes)."""
     t = values.reshape(-1, _GROUP)
     escaped = (np.abs(t) > _RADIUS).any(axis=1)
     digits = np.where(escaped[:, None], 0, t + _RADIUS)
     symbols = np.where(escaped, _ESCAPE, digits @ _BASE ** np.arange(_GROUP - 1, -1, -1))
     lengths = huffman.code_lengths(np.bincount(symbols, minlength=_ESCAPE + 1))  # 28: whole bytes of nibbles
-    bit_count, codes = huffman.encode(symbols, lengths)
+    _, codes = huffman.encode(symbols, lengths)
     table = (lengths[0::2] << 4 | lengths[1::2]).astype(np.uint8).tobytes()
-    return table + struct.pack("<I", bit_count) + codes + _pack_ints(t[escaped], escapes)
+    return table + _pack_ints(t[escaped], escapes) + codes
 
 
 def _pack_runs(values):
@@ -240,8 +247,9 @@ def _pack_runs(values):
     A Huffman code spends at least a bit on every triple, and sparse residuals are mostly zero
     triples: at Draco 8-bit's psnr 82 % of the elastic cow's vertices have none to send, and its
     vertex residuals took 19.3 KB as triples against 14.2 KB of order-0 entropy; the same
-    layers as runs, 16.5 KB. Layout: u32 count m of nonzero triples, the runs' Rice code (u32
-    length, then :func:`rice.encode`), the m triples' integer block (Huffman triples at most).
+    layers as runs, 16.5 KB. Layout: the count m of nonzero triples (varint), their integer
+    block (Huffman triples at most), then the runs' :func:`rice.encode` to the block's end
+    (before format version 14: u32 m, the runs' u32 length and code, then the triples).
 
     None when over half the triples are nonzero (Huffman triples then cost less). The nonzero
     triples are never tried with LZMA, which seldom wins on them: its calls are the encoder's
@@ -251,40 +259,47 @@ def _pack_runs(values):
     if 2 * len(kept) > len(t):
         return None
     runs = np.diff(kept, prepend=-1) - 1
-    coded = rice.encode(runs, rice.best_k(runs)[0])
-    return (struct.pack("<II", len(kept), len(coded)) + coded
-            + _pack_ints(t[kept], {_RICE, _TRIPLES}, escapes={_RICE}))
+    return (varint.encode([len(kept)]) + _pack_ints(t[kept], {_RICE, _TRIPLES}, escapes={_RICE})
+            + rice.encode(runs, rice.best_k(runs)[0]))
 
 
-def _unpack_huffman(blob, count, what):
+def _unpack_huffman(blob, count, what, version):
     if count % _GROUP:
         raise OwvError(f"{what} chunk has a Huffman block of triples for {count} values")
     r = Reader(blob, what)
     table = np.frombuffer(r.take((_ESCAPE + 2) // 2), dtype=np.uint8).astype(np.int64)
     lengths = np.stack([table >> 4, table & 15], axis=1).ravel()
-    (bit_count,) = r.unpack("<I")
+    if version >= _COMPACT_BLOCKS:  # the escapes' block first, decoded once the codes say how many
+        escapes = Reader(r.block(), what)
+        bit_count, codes = None, r.take(len(blob) - r.offset)
+    else:
+        (bit_count,) = r.unpack("<I")
+        codes, escapes = r.take((bit_count + 7) // 8), r
     try:
-        symbols = huffman.decode(r.take((bit_count + 7) // 8), bit_count, count // _GROUP, lengths)
+        symbols = huffman.decode(codes, bit_count, count // _GROUP, lengths)
     except ValueError as error:
         raise OwvError(f"{what} chunk: {error}") from None
     t = symbols[:, None] // _BASE ** np.arange(_GROUP - 1, -1, -1) % _BASE - _RADIUS
     escaped = symbols == _ESCAPE
-    t[escaped] = _unpack_ints(r, _GROUP * int(escaped.sum()), PLAIN_KINDS).reshape(-1, _GROUP)
-    if r.offset != len(blob):
-        raise OwvError(f"{what} chunk has {len(blob) - r.offset} bytes after a Huffman block")
+    t[escaped] = _unpack_ints(escapes, _GROUP * int(escaped.sum()), version, PLAIN_KINDS).reshape(-1, _GROUP)
+    if r.offset != len(blob) or escapes.offset != len(escapes.data):
+        raise OwvError(f"{what} chunk has bytes after a Huffman block's escaped triples")
     return t.ravel()
 
 
-def _unpack_runs(blob, count, what):
+def _unpack_runs(blob, count, what, version):
     if count % _GROUP:
         raise OwvError(f"{what} chunk has a block of runs for {count} values")
     r = Reader(blob, what)
     triples = count // _GROUP
-    (kept,) = r.unpack("<I")
+    compact = version >= _COMPACT_BLOCKS
+    kept = r.varint() if compact else r.unpack("<I")[0]
     if kept > triples:
         raise OwvError(f"{what} chunk has a block of {kept} runs for {triples} triples")
+    if compact:
+        nonzero = _unpack_ints(r, _GROUP * kept, version, PLAIN_KINDS | {_TRIPLES})
     try:
-        runs = rice.decode(r.blob(), kept)
+        runs = rice.decode(r.take(len(blob) - r.offset) if compact else r.blob(), kept, compact)
     except ValueError as error:
         raise OwvError(f"{what} chunk: {error}") from None
     if kept and runs.max() >= triples:
@@ -292,26 +307,31 @@ def _unpack_runs(blob, count, what):
     ends = np.cumsum(runs.astype(np.int64) + 1) - 1
     if kept and ends[-1] >= triples:
         raise OwvError(f"{what} chunk has runs past its {triples} triples")
+    if not compact:
+        nonzero = _unpack_ints(r, _GROUP * kept, version, PLAIN_KINDS | {_TRIPLES})
     t = np.zeros((triples, _GROUP), dtype=np.int64)
-    t[ends] = _unpack_ints(r, _GROUP * kept, PLAIN_KINDS | {_TRIPLES}).reshape(-1, _GROUP)
+    t[ends] = nonzero.reshape(-1, _GROUP)
     if r.offset != len(blob):
         raise OwvError(f"{what} chunk has {len(blob) - r.offset} bytes after a block of runs")
     return t.ravel()
 
 
-def _unpack_ints(reader, count, kinds=block_kinds(owv_stream.VERSION)):
-    """Inverse of :func:`_pack_ints` for ``count`` values in a block of one of ``kinds``."""
+def _unpack_ints(reader, count, version=owv_stream.VERSION, kinds=None):
+    """Inverse of :func:`_pack_ints` for ``count`` values in a block of a stream of format
+    ``version``, of one of ``kinds`` (None: all that version knows)."""
     (width,) = reader.unpack("<B")
-    if width not in kinds:
+    if width not in (block_kinds(version) if kinds is None else kinds):
         raise OwvError(f"{reader.what} chunk has an integer block of unknown kind {width}")
+    compact = version >= _COMPACT_BLOCKS
+    blob = reader.take(reader.varint()) if compact else reader.blob()
     if width == _TRIPLES:
-        return _unpack_huffman(reader.blob(), count, reader.what)
+        return _unpack_huffman(blob, count, reader.what, version)
     if width == _RUNS:
-        return _unpack_runs(reader.blob(), count, reader.what)
+        return _unpack_runs(blob, count, reader.what, version)
     try:
         if width == _RICE:
-            return varint.unzigzag(rice.decode(reader.blob(), count))
-        raw = varint.unpack(reader.blob(), width * count)
+            return varint.unzigzag(rice.decode(blob, count, compact))
+        raw = varint.unpack(blob, width * count)
     except ValueError as error:
         raise OwvError(f"{reader.what} chunk: {error}") from None
     if len(raw) != width * count:
@@ -1139,7 +1159,6 @@ def _positions_predictor(n, faces):
 def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, positions=None):
     """Layer ``k`` (n, 3) from its FRAM payload in a stream of format ``version``;
     ``positions``: the stream's :func:`_positions_predictor` (None if no layer needs it)."""
-    kinds = block_kinds(version)
     r = Reader(payload, f"layer {k}")
     index, flags, p = r.unpack("<IBB")
     if index != k:
@@ -1163,7 +1182,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
     elif p:
         steps = _coefficient_steps(refs, frames, header.step, used)
-        coefficients = _unpack_ints(r, 3 * p, kinds).reshape(p, 3).T * steps
+        coefficients = _unpack_ints(r, 3 * p, version).reshape(p, 3).T * steps
     else:
         coefficients = np.zeros((3, 0))
     if not np.isfinite(coefficients).all():
@@ -1171,7 +1190,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     step = header.step * (KEY_STEP_RATIO if flags & _FINE else 1)
     if flags & _POSITIONS:
         try:
-            q = positions.positions(_unpack_ints(r, 3 * header.vertices, kinds).reshape(-1, 3))
+            q = positions.positions(_unpack_ints(r, 3 * header.vertices, version).reshape(-1, 3))
         except ValueError as error:
             raise OwvError(f"layer {k}: {error}") from None
         if r.offset != len(payload):
@@ -1180,7 +1199,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
          else _apply_predictor(refs, frames, coefficients, used))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
-        offsets = _unpack_ints(r, 3 * len(predictor.handles), kinds).reshape(-1, 3)
+        offsets = _unpack_ints(r, 3 * len(predictor.handles), version).reshape(-1, 3)
         predict, ratio = predictor.predict, HANDLE_STEP_RATIO
         if flags & _INTERPOLATED:
             predict = predictor.interpolate
@@ -1195,9 +1214,9 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         (image_step,) = r.unpack("<f")
         if not (np.isfinite(image_step) and image_step > 0):
             raise OwvError(f"layer {k} has an invalid image quantizer step")
-        q = _unpack_ints(r, lay.count, kinds)
+        q = _unpack_ints(r, lay.count, version)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
-    V += _unpack_ints(r, 3 * header.vertices, kinds).reshape(-1, 3) * step
+    V += _unpack_ints(r, 3 * header.vertices, version).reshape(-1, 3) * step
     if r.offset != len(payload):
         raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")
     if not np.isfinite(V).all():

@@ -125,8 +125,7 @@ def integer_block_kinds(data):
         for present, skip in ((p, 0), (flags & _HANDLES, 0), (flags & _IMAGE, 4), (True, 0)):
             if present:
                 r.take(skip)
-                kinds.append(r.unpack("<B")[0])
-                r.blob()
+                kinds.append(r.block()[0])
     return kinds
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from addon.core import mesh_chunk, owv_stream
+from addon.core import huffman, mesh_chunk, owv_stream, rice, varint
 from addon.core import sequence_codec as sc
 from addon.core.bake import readback_matrix_uv
 from addon.core.close_holes import close_holes, fill_matrix
@@ -448,26 +448,75 @@ def test_integer_blocks_pick_the_smaller_coder_and_round_trip(values, kind):
     np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values)), values)
 
 
-def test_hostile_huffman_blocks_are_refused():
+def _parts(block):
+    """A version 14 block's kind and payload."""
+    r = sc.Reader(block, "test")
+    (kind,) = r.unpack("<B")
+    return kind, r.take(r.varint())
+
+
+def _huffman_parts(block):
+    """A version 14 Huffman block's code-length table, escaped triples' block and codes."""
+    _, body = _parts(block)
+    escapes = sc.Reader(body[14:], "test").block()
+    return body[:14], escapes, body[14 + len(escapes):]
+
+
+def _v13_rice_block(values):
+    """A version 13 Rice block: kind, u32 length, k and the u32 unary bit count, the codes."""
+    zigzagged = varint.zigzag(values)
+    coded = rice.encode(zigzagged, rice.best_k(zigzagged)[0], compact=False)
+    return bytes([sc._RICE]) + struct.pack("<I", len(coded)) + coded
+
+
+def _v13_huffman_block(block, triples):
+    """The version 13 layout of a version 14 Huffman block of ``triples`` triples: the codes'
+    u32 bit count, the codes, then the escaped triples' block."""
+    table, escapes, codes = _huffman_parts(block)
+    nibbles = np.frombuffer(table, dtype=np.uint8).astype(np.int64)
+    lengths = np.stack([nibbles >> 4, nibbles & 15], axis=1).ravel()
+    symbols = huffman.decode(codes, None, triples, lengths)
+    escaped = sc._unpack_ints(sc.Reader(escapes, "test"), 3 * int((symbols == sc._ESCAPE).sum()))
+    body = table + struct.pack("<I", int(lengths[symbols].sum())) + codes + _v13_rice_block(escaped)
+    return bytes([sc._TRIPLES]) + struct.pack("<I", len(body)) + body
+
+
+def huffman_values():
     values = np.random.default_rng(7).laplace(0, 0.4, 3000).round().astype(np.int64)
     values[:3] = [9, 0, 0]  # one escaped triple
-    block = sc._pack_ints(values)
+    return values
+
+
+def test_hostile_huffman_blocks_are_refused():
+    block = sc._pack_ints(huffman_values())
     assert block[0] == sc._TRIPLES
+    table, escapes, codes = _huffman_parts(block)
+    assert sc._block(sc._TRIPLES, table + escapes + codes) == block
     with pytest.raises(OwvError, match="triples for 2999"):
         sc._unpack_ints(sc.Reader(block, "test"), 2999)
-    with pytest.raises(OwvError, match="Huffman"):
-        sc._unpack_ints(sc.Reader(block, "test"), 3003)
-    head = 5 + 14  # kind, length, code lengths
-    lying = bytearray(block)
-    lying[head:head + 4] = (2 ** 32 - 1).to_bytes(4, "little")  # a bit count far past the block
+    for count in (2700, 3300):  # codes ending bytes early or late (not bits: the count is the header's)
+        with pytest.raises(OwvError, match="Huffman block does not hold"):
+            sc._unpack_ints(sc.Reader(block, "test"), count)
+    for bad, message in [
+            (table + escapes + codes[:-1], "Huffman block does not hold"),  # the last code cut
+            (table + escapes + codes + b"\0", "ending in its last"),  # a byte after the codes
+            (table + escapes[:1] + varint.encode([10 ** 6]) + escapes[2:] + codes, "too short"),  # escapes past the end
+            (table + escapes[:1] + b"\x80\x00" + escapes[2:] + codes, "needless zero byte"),  # a length of 2 bytes for 0
+            (table + sc._block(sc._TRIPLES, sc._pack_huffman(np.array([9, 0, 0]))) + codes, "unknown kind 32")]:  # nested
+        with pytest.raises(OwvError, match=message):
+            sc._unpack_ints(sc.Reader(sc._block(sc._TRIPLES, bad), "test"), 3000)
+
+
+def test_version_13_huffman_blocks_still_decode_and_are_refused_when_they_lie():
+    values = huffman_values()
+    old = _v13_huffman_block(sc._pack_ints(values), 1000)
+    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(old, "test"), 3000, 13), values)
+    with pytest.raises(OwvError):
+        sc._unpack_ints(sc.Reader(old, "test"), 3000, 14)
+    lying = bytearray(old)
+    lying[19:23] = (2 ** 32 - 1).to_bytes(4, "little")  # after kind, length and table: a bit count far past the block
     with pytest.raises(OwvError, match="too short"):
-        sc._unpack_ints(sc.Reader(bytes(lying), "test"), 3000)
-    codes_end = head + 4 + (int.from_bytes(block[head:head + 4], "little") + 7) // 8
-    inner = sc._pack_huffman(np.array([9, 0, 0]))  # the escaped triple as triples again: never nested
-    nested = bytearray(block[:codes_end] + bytes([0x20]) + len(inner).to_bytes(4, "little") + inner)
-    nested[1:5] = (len(nested) - 5).to_bytes(4, "little")
-    with pytest.raises(OwvError, match="unknown kind 32"):
-        sc._unpack_ints(sc.Reader(bytes(nested), "test"), 3000)
+        sc._unpack_ints(sc.Reader(bytes(lying), "test"), 3000, 13)
 
 
 def sparse_triples(count, share, seed):
@@ -499,39 +548,48 @@ def test_runs_cost_less_than_whole_triples_on_sparse_triples():
 
 def test_runs_are_tried_only_on_mostly_zero_triples_and_without_lzma_inside():
     assert sc._pack_runs(sparse_triples(3000, 0.6, 11)) is None  # most triples nonzero: Huffman's
-    block = sc._pack_runs(sparse_triples(3000, 0.15, 11))
-    _, rice_length = struct.unpack_from("<II", block)
-    assert block[8 + rice_length] in (sc._RICE, sc._TRIPLES)  # the nonzero triples' block
+    r = sc.Reader(sc._pack_runs(sparse_triples(3000, 0.15, 11)), "test")
+    r.varint()
+    assert r.block()[0] in (sc._RICE, sc._TRIPLES)  # the nonzero triples' block
 
 
 def test_runs_are_refused_before_version_13():
     block = sc._pack_ints(sparse_triples(3000, 0.15, 10))
-    assert sc._unpack_ints(sc.Reader(block, "test"), 9000, sc.block_kinds(13)) is not None
+    assert sc._unpack_ints(sc.Reader(block, "test"), 9000) is not None
     with pytest.raises(OwvError, match="unknown kind 33"):
-        sc._unpack_ints(sc.Reader(block, "test"), 9000, sc.block_kinds(12))
+        sc._unpack_ints(sc.Reader(block, "test"), 9000, 12)
 
 
-def _runs_block(kept, runs, triples):
-    """A runs block, by hand: its nonzero-triple count, Rice-coded runs and triples' block."""
-    from addon.core import rice
-
+def _runs_block(kept, runs, triples, version):
+    """A runs block of format ``version`` (13 or 14), by hand: its nonzero-triple count, the
+    Rice-coded runs and the triples' block."""
     runs = np.asarray(runs, dtype=np.uint64)
-    coded = rice.encode(runs, rice.best_k(runs)[0])
-    body = struct.pack("<II", kept, len(coded)) + coded + sc._pack_ints(np.asarray(triples, dtype=np.int64))
-    return bytes([sc._RUNS]) + struct.pack("<I", len(body)) + body
+    triples = np.asarray(triples, dtype=np.int64)
+    if version == 13:
+        coded = rice.encode(runs, rice.best_k(runs)[0], compact=False)
+        body = struct.pack("<II", kept, len(coded)) + coded + _v13_rice_block(triples)
+        return bytes([sc._RUNS]) + struct.pack("<I", len(body)) + body
+    return sc._block(sc._RUNS, varint.encode([kept]) + sc._pack_ints(triples) + rice.encode(runs, rice.best_k(runs)[0]))
 
 
+@pytest.mark.parametrize("version", [13, 14])
+def test_hand_built_run_blocks_decode(version):
+    block = _runs_block(2, [1, 0], [0, 1, 0, 0, 0, -2], version)
+    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), 9, version), [0, 0, 0, 0, 1, 0, 0, 0, -2])
+
+
+@pytest.mark.parametrize("version", [13, 14])
 @pytest.mark.parametrize("kept, runs, triples, count, message", [
     (2, [0, 1], [1, 0, 0, 0, 0, 1], 6, "runs past its 2 triples"),  # the second ends at triple 3
     (1, [2 ** 20], [1, 0, 0], 3000, "run past its 1000 triples"),
     (3, [0, 0], [1, 0, 0] * 3, 30, "Rice stream"),  # fewer runs than it says
     (5, [0] * 5, [1, 0, 0] * 5, 12, "5 runs for 4 triples"),
-    (1, [0], [1, 0, 0, 2, 0, 0], 30, "trailing|after a block of runs|holds"),  # too many triples
+    (1, [0], [1, 0, 0, 2, 0, 0], 30, "trailing|after a block of runs|hold"),  # too many triples
     (1, [0], [1, 0, 0], 31, "runs for 31 values"),
 ])
-def test_hostile_run_blocks_are_refused(kept, runs, triples, count, message):
+def test_hostile_run_blocks_are_refused(kept, runs, triples, count, message, version):
     with pytest.raises(OwvError, match=message):
-        sc._unpack_ints(sc.Reader(_runs_block(kept, runs, triples), "test"), count)
+        sc._unpack_ints(sc.Reader(_runs_block(kept, runs, triples, version), "test"), count, version)
 
 
 def bent_caps(V, F):
