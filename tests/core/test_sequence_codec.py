@@ -448,16 +448,11 @@ def test_integer_blocks_pick_the_smaller_coder_and_round_trip(values, kind):
     np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values)), values)
 
 
-def _parts(block):
-    """A version 14 block's kind and payload."""
-    r = sc.Reader(block, "test")
-    (kind,) = r.unpack("<B")
-    return kind, r.take(r.varint())
-
-
 def _huffman_parts(block):
     """A version 14 Huffman block's code-length table, escaped triples' block and codes."""
-    _, body = _parts(block)
+    r = sc.Reader(block, "test")
+    r.take(1)  # its kind
+    body = r.take(r.varint())
     escapes = sc.Reader(body[14:], "test").block()
     return body[:14], escapes, body[14 + len(escapes):]
 
