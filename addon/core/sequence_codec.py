@@ -18,7 +18,9 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    leave no linear prediction close; for them the encoder may send the true positions of a
    few handles (farthest-point samples of the first layer, listed once in ``HNDL``) as offsets
    from the linear prediction, and the prediction becomes the group's intra layer deformed by
-   rotation-aware Laplacian editing onto those handles (``core/laplacian_editing.py``).
+   rotation-aware Laplacian editing onto those handles (``core/laplacian_editing.py``), or the
+   linear prediction plus a field interpolating the offsets, whose handles (format version 15)
+   go where the motion no affine map explains is (:func:`handle_sets`).
 2. **Geometry-image layer.** The residual is baked through the shared bake matrix ``B``,
    wavelet transformed, dead-zone quantized with step ``ratio · step`` and read back through
    ``R``. The encoder tries each ratio (and no image layer) and keeps the cheapest.
@@ -65,6 +67,12 @@ MAX_REFERENCES = 64
 HANDLE_FRACTION = 0.01  # handles per vertex for handle-predicted layers (cactus: 1 % → 68 dB prediction)
 HANDLE_FRACTIONS = (0.01, 0.02, 0.04, 0.08)  # what rate control tries: finer steps pay for more handles
 MIN_HANDLES, MAX_HANDLES = 16, 4096
+# Interpolated layers' handles are farthest points of the rest pose joined by the motion no affine
+# map of it explains, that motion scaled to half the rest pose's spread (rate control, elastic cow
+# at 53.7 / 65.8 / 79.8 dB: 5.2 / 4.9 / 3.0 % fewer bytes than handles of the rest pose alone)
+MOTION_WEIGHT = 0.5
+MOTION_DIMENSIONS = 3  # the motion's principal directions the handles spread over
+MOTION_VALUES = 1 << 19  # layers × vertices × 3 the motion is read from (at least two; the cow's and cactus's all)
 PREDICTION_ITERATIONS = 3  # rotation re-estimations of a handle prediction
 HANDLE_STEP_RATIO = 0.25  # edited handle offsets in quarter steps: their error spreads over the whole layer
 INTERPOLATED_STEP_RATIO = 0.5  # interpolated ones in half steps: elastic cow at 53.7 / 65.8 / 79.8 dB 4.0 / 2.5 / 1.5 % fewer bytes
@@ -82,6 +90,7 @@ _INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED, _POSITIONS, _INTERPOLATED = 1, 2, 4,
 _PREDICTED_POSITIONS = 11  # the first format version whose intra layers may send predicted positions
 _INTERPOLATED_HANDLES = 12  # the first whose handle layers may interpolate their offsets instead of editing
 _HALF_STEP_INTERPOLATION = 13  # the first whose interpolated offsets are in INTERPOLATED_STEP_RATIO steps
+_HANDLES_BY_KIND = 15  # the first whose HNDL chunk may list edited and interpolated layers' handles apart
 
 
 def _dead_zone(x, zone):
@@ -508,14 +517,52 @@ def _apply_predictor(indices, layers, coefficients, smoother=None):
     return prediction
 
 
-def choose_handles(rest, fraction):
-    """Sorted farthest-point handles (h,) of the first layer ``rest`` (n, 3), or None for none."""
+def choose_handles(points, fraction):
+    """Sorted farthest-point handles (h,) of ``points`` (n, k), or None for none."""
     if not 0 <= fraction <= 0.25:
         raise ValueError(f"the handle fraction must be between 0 and 0.25, not {fraction}")
-    count = int(np.clip(round(fraction * len(rest)), MIN_HANDLES, MAX_HANDLES))
-    if fraction == 0 or count * 4 > len(rest):
+    count = int(np.clip(round(fraction * len(points)), MIN_HANDLES, MAX_HANDLES))
+    if fraction == 0 or count * 4 > len(points):
         return None
-    return np.sort(farthest_points(rest, count))
+    return np.sort(farthest_points(points, count))
+
+
+def handle_sets(frames, fraction):
+    """``{kind: sorted handles (h,)}`` for each of ``HANDLE_KINDS`` of the layers ``frames`` (T, n,
+    3), or None for none: edited layers' handles spread evenly over the first layer (an edit
+    holds the rest layer's shape at them, all over), interpolated ones' over
+    :func:`handle_space` (the field corrects the linear prediction, which misses most where the
+    motion is least affine)."""
+    frames = np.asarray(frames, dtype=np.float64)
+    edited = choose_handles(frames[0], fraction)
+    if edited is None:
+        return None
+    return {"edited": edited, "interpolated": choose_handles(handle_space(frames), fraction)}
+
+
+def handle_space(frames):
+    """Points (n, 3 + MOTION_DIMENSIONS) whose farthest points are the handles of ``frames`` (T, n, 3).
+
+    The first layer's positions, and each vertex's motion over (up to ``MOTION_VALUES``, evenly
+    spaced) layers less the affine map of the first layer that fits each layer best, along its
+    principal directions and scaled to ``MOTION_WEIGHT`` of the first layer's RMS distance from
+    its centroid. A layer's linear prediction follows affine motion; what the handles correct
+    is the rest (an elastic jiggle), so more of them go where more of it is. Without such
+    motion: the first layer's positions alone.
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    rest = frames[0]
+    n = len(rest)
+    picked = np.unique(np.linspace(0, len(frames) - 1, max(2, min(len(frames), MOTION_VALUES // (3 * n)))).round())
+    layers = frames[picked.astype(np.int64)].transpose(1, 0, 2).reshape(n, -1)  # (n, 3 · picked)
+    basis = np.linalg.qr(np.column_stack([rest - rest.mean(axis=0), np.ones(n)]))[0]  # of the affine maps
+    motion = layers - basis @ (basis.T @ layers)  # centred too: the constant is an affine map
+    _, directions = np.linalg.eigh(motion.T @ motion)
+    motion = motion @ directions[:, ::-1][:, :MOTION_DIMENSIONS]  # its principal coordinates
+    spread, size = (np.sqrt(np.mean(np.sum(x ** 2, axis=1))) for x in (rest - rest.mean(axis=0), motion))
+    if not size > 1e-9 * spread:
+        return rest
+    return np.hstack([rest, motion * (MOTION_WEIGHT * spread / size)])
 
 
 def handle_ladder(most):
@@ -545,9 +592,10 @@ def solve_budget_problem(n, models, edited_groups):
 class _HandlePredictor:
     """Predictions from handle offsets, by Laplacian editing or interpolation, with the
     factorized editor and the interpolation system of the current group (layers come group by
-    group, so an earlier group's are dropped). ``cache``: a dict they are kept in, by kind,
-    handles and rest layer, for an encode's two passes (with and without image layers) to
-    share: their intra layers are the same when they send predicted positions."""
+    group, so an earlier group's are dropped). ``handles``: {kind of ``HANDLE_KINDS``: its
+    handles (h,)}. ``cache``: a dict they are kept in, by kind, handles and rest layer, for an
+    encode's two passes (with and without image layers) to share: their intra layers are the
+    same when they send predicted positions."""
 
     def __init__(self, handles, faces, cache=None):
         self.handles, self.faces = handles, faces
@@ -557,7 +605,8 @@ class _HandlePredictor:
     def _kept(self, kind, rest, make):
         """The cached ``make()`` of ``kind`` for ``rest``; one per kind, plus the last one made
         (which may be the other pass's)."""
-        key = (kind, self.handles.tobytes(), rest.tobytes())
+        handles = self.handles["edited" if kind == "editor" else "interpolated"]
+        key = (kind, handles.tobytes(), rest.tobytes())
         if key not in self.cache:
             for old in [old for old in self.cache if old[0] == kind][:-1]:
                 del self.cache[old]
@@ -569,7 +618,7 @@ class _HandlePredictor:
         is ``rest`` (n, 3); ValueError when there is none."""
         def make():
             try:
-                return handle_interpolation.HandleInterpolation(rest, self.handles, strict)
+                return handle_interpolation.HandleInterpolation(rest, self.handles["interpolated"], strict)
             except ValueError as error:
                 return error
         made = self._kept("interpolation strict" if strict else "interpolation", np.asarray(rest), make)
@@ -588,7 +637,8 @@ class _HandlePredictor:
         the 0.18-s factorization hides behind the coding of the layers before its one trial)."""
         self.group = group
         rest = np.array(rest, dtype=np.float64)
-        self.editor = self._kept("editor", rest, lambda: in_background(LaplacianEditor, rest, self.faces, self.handles))
+        self.editor = self._kept("editor", rest, lambda: in_background(LaplacianEditor, rest, self.faces,
+                                                                              self.handles["edited"]))
 
     def predict(self, group, rest, linear, offsets, step):
         """``rest`` (n, 3) deformed so the handles sit at ``linear[handles] + offsets · step``.
@@ -597,7 +647,7 @@ class _HandlePredictor:
         """
         if group != self.group:
             self.prepare(group, rest)
-        targets = linear[self.handles] + offsets * step
+        targets = linear[self.handles["edited"]] + offsets * step
         return self.editor.result().solve(targets, iterations=PREDICTION_ITERATIONS)
 
 
@@ -651,7 +701,7 @@ class SequenceEncoder:
         Keyword options are those of :meth:`_encode`.
         """
         positions_bits = 8 * (len(self.mesh_payload) - len(self.bare_mesh_payload))
-        shared = {}  # both passes' handle predictions share their factorizations and interpolations
+        shared = {}  # both passes share their handles and the handle predictions' factorizations and interpolations
         plain_intra = {}  # and the intra layers the first pass gave no image part
         encoded, saved_bits = self._encode(frames, step, image_ratios=image_ratios,
                                            give_up_below=positions_bits if image_ratios else 0, shared=shared,
@@ -671,7 +721,9 @@ class SequenceEncoder:
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``: ``(EncodedSequence, the bits
         its image layers saved by the entropy estimate)``; ``(None, those bits)`` once, from the
         third layer on, twice their rate so far over every layer stays below ``give_up_below``.
-        ``shared``: the handle predictor's cache (see :class:`_HandlePredictor`). ``plain_intra``:
+        ``shared``: what passes over the same ``frames`` share: their :func:`handle_sets` (armadillo
+        bend: 54 ms), under ``("handles", handle_fraction)``, and the handle predictor's cache (see
+        :class:`_HandlePredictor`). ``plain_intra``:
         {layer: what :meth:`_code_residual` returned} for intra layers coded without an image part,
         which a later pass without image layers takes as they are (the armadillo bend's rest
         layer: 83 of the second pass's 700 ms); this pass adds its own.
@@ -717,7 +769,10 @@ class SequenceEncoder:
         too_costly = model_layers.budget_problem(n, models.values())
         if too_costly:
             raise ValueError(too_costly)
-        handles = choose_handles(frames[0], handle_fraction) if mode == "inter" else None
+        shared = {} if shared is None else shared
+        if mode == "inter" and ("handles", handle_fraction) not in shared:
+            shared["handles", handle_fraction] = handle_sets(frames, handle_fraction)
+        handles = shared["handles", handle_fraction] if mode == "inter" else None
         predictor = _HandlePredictor(handles, self.faces, shared) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         interpolated = 0  # layers predicted by interpolated handle offsets
@@ -766,7 +821,7 @@ class SequenceEncoder:
                     editable = ("edited" in tries and group not in uneditable
                                 and solve_budget_problem(n, models.values(), edited + [group]) is None)
                     interpolable = ("interpolated" in tries and handle_interpolation.size_problem(
-                        n, len(handles), interpolated + 1) is None)
+                        n, len(handles["interpolated"]), interpolated + 1) is None)
                     trials = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
                                                      target, step, image_ratios, smoothed, editable, interpolable)
                     if editable and trials["edited"] is None:  # collapsed triangles in the group's rest layer
@@ -800,12 +855,12 @@ class SequenceEncoder:
         imaged = any(info.image_ratio for info in infos)
         mesh = owv_stream.chunk("MESH", self.mesh_payload if imaged else self.bare_mesh_payload)
         head += mesh
-        handle_chunk = owv_stream.chunk("HNDL", model_layers.pack_indices(handles)) if edited or interpolated else b""
+        handle_chunk = owv_stream.chunk("HNDL", _handles_payload(handles, edited, interpolated)) if edited or interpolated else b""
         head += handle_chunk
         for info in infos:
             info.end += len(head)
         return EncodedSequence(bytes(head + data), header, infos, decoded, len(mesh), len(handle_chunk),
-                               len(handles) if handle_chunk else 0), saved_bits
+                               len(handles["edited"]) if handle_chunk else 0), saved_bits
 
     def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios,
                            smoothed, editable=True, interpolable=True):
@@ -820,7 +875,7 @@ class SequenceEncoder:
         that field (None past the interpolation's bounds, or for handles it cannot interpolate)."""
         trials = {"edited": None, "interpolated": None}
         if editable:
-            handles, edited_step = predictor.handles, step * HANDLE_STEP_RATIO
+            handles, edited_step = predictor.handles["edited"], step * HANDLE_STEP_RATIO
             offsets = np.rint((target[handles] - linear[handles]) / edited_step).astype(np.int64)
             try:
                 edit = predictor.predict(group, rest, linear, offsets, edited_step)
@@ -1085,7 +1140,7 @@ def decode_sequence(data, progress=None):
     n = header.vertices
     predictor = None
     if len(chunks) > 2 and chunks[2][0] == "HNDL":
-        predictor = _HandlePredictor(_read_handles(chunks[2][1], n), faces)
+        predictor = _HandlePredictor(_read_handles(chunks[2][1], n, version), faces)
     frame_chunks = chunks[3:] if predictor else chunks[2:]
     if len(frame_chunks) > header.layers or any(kind not in ("FRAM", "MODL") for kind, _, _ in frame_chunks):
         raise OwvError(f"sequence stream has chunks other than its {header.layers} layer chunks")
@@ -1109,7 +1164,7 @@ def decode_sequence(data, progress=None):
             else:
                 edited.append(_reference_indices(k, header)[0])
     too_costly = solve_budget_problem(n, model_coded.values(), edited) or (
-        interpolated and handle_interpolation.size_problem(n, len(predictor.handles), interpolated))
+        interpolated and handle_interpolation.size_problem(n, len(predictor.handles["interpolated"]), interpolated))
     if too_costly:
         raise OwvError(too_costly)
     R = readback_matrix_uv(uv, header.size) if uv is not None else None  # None: no layer has an image part
@@ -1141,12 +1196,29 @@ def decode_sequence(data, progress=None):
     return DecodedSequence(header, frames, faces, uv)
 
 
-def _read_handles(payload, n):
+def _handles_payload(handles, edited, interpolated):
+    """The HNDL payload: the handles ``handles`` (see :func:`handle_sets`) of the kinds the
+    stream uses (``edited``: any edited layer; ``interpolated``: any interpolated one), one list
+    when it serves both."""
+    used = [handles[kind] for kind, use in (("edited", edited), ("interpolated", interpolated)) if use]
+    if len(used) == 2 and np.array_equal(*used):
+        used = used[:1]
+    return b"".join(model_layers.pack_indices(h) for h in used)
+
+
+def _read_handles(payload, n, version):
+    """{kind: handles} from an HNDL payload: one list for both kinds, or (format
+    ``_HANDLES_BY_KIND`` on) the edited layers' and then the interpolated ones'."""
     r = Reader(payload, "handles")
-    handles = model_layers.read_indices(r, n)
-    if not 1 <= len(handles) <= MAX_HANDLES or r.offset != len(payload):
-        raise OwvError(f"handles chunk lists {len(handles)} handles (1 … {MAX_HANDLES}) or has trailing bytes")
-    return handles
+    lists = [model_layers.read_indices(r, n)]
+    if version >= _HANDLES_BY_KIND and r.offset < len(payload):
+        lists.append(model_layers.read_indices(r, n))
+    for handles in lists:
+        if not 1 <= len(handles) <= MAX_HANDLES:
+            raise OwvError(f"handles chunk lists {len(handles)} handles (1 … {MAX_HANDLES})")
+    if r.offset != len(payload):
+        raise OwvError(f"handles chunk has {len(payload) - r.offset} trailing bytes")
+    return {"edited": lists[0], "interpolated": lists[-1]}
 
 
 def _positions_predictor(n, faces):
@@ -1199,7 +1271,8 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     V = (np.broadcast_to(header.centre, (header.vertices, 3)).copy() if intra
          else _apply_predictor(refs, frames, coefficients, used))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
-        offsets = _unpack_ints(r, 3 * len(predictor.handles), version).reshape(-1, 3)
+        kind = "interpolated" if flags & _INTERPOLATED else "edited"
+        offsets = _unpack_ints(r, 3 * len(predictor.handles[kind]), version).reshape(-1, 3)
         predict, ratio = predictor.predict, HANDLE_STEP_RATIO
         if flags & _INTERPOLATED:
             predict = predictor.interpolate

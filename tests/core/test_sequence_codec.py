@@ -90,11 +90,11 @@ def test_coding_with_image_layers_stops_once_they_cannot_pay_for_the_positions(s
 
 def test_a_pass_without_image_layers_takes_the_intra_layers_the_first_coded_without_one(sphere, encoder,
                                                                                        monkeypatch):
-    """An intra layer is coded from its frame alone; here layers 1 and 5 take image parts, so the
-    sequence is coded twice, and intra layers 0 and 4 once each."""
+    """An intra layer is coded from its frame alone; here layers 1, 5 and 6 take image parts, so
+    the sequence is coded twice, and intra layers 0 and 4 once each."""
     frames = wobble(sphere[0])
     with_images, _ = encoder._encode(frames, 1e-3, key_interval=4)
-    assert [info.image_ratio > 0 for info in with_images.layers] == [False, True, False, False] * 2
+    assert [info.image_ratio > 0 for info in with_images.layers] == [False, True, False, False, False, True, True, False]
     plain, _ = encoder._encode(frames, 1e-3, key_interval=4, image_ratios=())
     coded, code_residual = [], sc.SequenceEncoder._code_residual
     monkeypatch.setattr(sc.SequenceEncoder, "_code_residual",
@@ -107,7 +107,7 @@ def test_a_pass_without_image_layers_takes_the_intra_layers_the_first_coded_with
 def test_an_encodes_two_passes_share_the_handle_editors_factorization(sphere):
     V, F = sphere[0], sphere[1]
     editors = {}
-    handles = sc.choose_handles(V, 0.05)
+    handles = sc.handle_sets(V[None], 0.05)
     first, second = sc._HandlePredictor(handles, F, editors), sc._HandlePredictor(handles, F, editors)
     first.prepare(0, V)
     second.prepare(0, V.copy())
@@ -328,6 +328,31 @@ def test_rate_control_search_by_false_position(sphere, monkeypatch, shape):
         assert len(tries) <= 5 and psnr_at(found) <= 60.01
     else:  # the Illinois weights make some tries off-centre: within twice the bisection's bracket
         assert len(tries) <= 2 + 10 and crossing / found <= 4.0 ** (2.0 ** -9)
+
+
+def test_without_motion_past_an_affine_map_both_kinds_of_handles_spread_evenly(sphere):
+    V = sphere[0]
+    even = sc.choose_handles(V, 0.05)
+    assert len(even) == round(0.05 * len(V)) and np.array_equal(even, np.sort(even))
+    A = np.array([[1.2, 0.1, 0.0], [-0.2, 0.9, 0.3], [0.0, 0.1, 1.1]])
+    for frames in (V[None], np.stack([V, V]), np.stack([V, V @ A.T + [0.3, -1.0, 2.0], 2 * V])):
+        handles = sc.handle_sets(frames, 0.05)
+        np.testing.assert_array_equal(handles["edited"], even)
+        np.testing.assert_array_equal(handles["interpolated"], even)
+    assert sc.handle_sets(V[None], 0.0) is None and sc.handle_sets(V[:40][None], 0.05) is None  # 16 handles > 40 / 4
+
+
+def test_interpolated_layers_handles_go_where_the_motion_is(sphere):
+    """A cap that jiggles on a still sphere: the edited layers' handles stay spread evenly, the
+    interpolated ones' gather on the cap."""
+    V = sphere[0]
+    cap = V[:, 2] > 0.7  # 16 % of the vertices
+    rng = np.random.default_rng(1)
+    jiggle = cap[:, None] * (V[:, 2:] - 0.7)  # fading in from the cap's rim
+    frames = np.stack([V] + [V + 0.05 * jiggle * np.sin(3 * V + rng.normal(size=3)) for _ in range(6)])
+    handles = sc.handle_sets(frames, 0.05)
+    np.testing.assert_array_equal(handles["edited"], sc.choose_handles(V, 0.05))
+    assert cap[handles["edited"]].mean() < 0.2 and cap[handles["interpolated"]].mean() > 0.5  # 5 and 20 of 32
 
 
 def test_handle_ladder_doubles_from_one_percent_up_to_the_most():
@@ -987,6 +1012,23 @@ def test_each_groups_editor_is_factorized_once_ahead_of_its_trials(bending, enco
     assert sum(layer.handle_predicted for layer in encoded.layers) >= 2
     monkeypatch.setenv("OCTAWAVE_THREADS", "2" if threads == "1" else "1")
     assert encoder.encode(frames, 1e-3, key_interval=6, image_ratios=()).data == encoded.data
+
+
+def test_a_stream_with_both_kinds_of_handle_layers_lists_each_kinds_handles(bending, encoder):
+    from addon.core import model_layers
+
+    encoded = encoder.encode(bending, 1e-3)
+    assert {layer.interpolated for layer in encoded.layers if layer.handle_predicted} == {False, True}
+    handles = sc.handle_sets(bending, sc.HANDLE_FRACTION)
+    hndl = next(body for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "HNDL")
+    assert hndl == model_layers.pack_indices(handles["edited"]) + model_layers.pack_indices(handles["interpolated"])
+    np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
+    edited = model_layers.pack_indices(handles["edited"])
+    for forged, reason in ((hndl + b"\0", "has 1 trailing bytes"), (edited + b"\0" * 5, "too short"),
+                           (edited + model_layers.pack_indices([]), "lists 0 handles"),
+                           (edited + model_layers.pack_indices([0, 5, len(bending[0])]), "out of range")):
+        with pytest.raises(OwvError, match=reason):
+            sc.decode_sequence(_rebuilt(encoded.data, lambda kind, body: (kind, forged if kind == "HNDL" else body)))
 
 
 @pytest.mark.parametrize("threads", ["1", "2"])
