@@ -1020,10 +1020,10 @@ def test_a_stream_with_both_kinds_of_handle_layers_lists_each_kinds_handles(bend
     encoded = encoder.encode(bending, 1e-3)
     assert {layer.interpolated for layer in encoded.layers if layer.handle_predicted} == {False, True}
     handles = sc.handle_sets(bending, sc.HANDLE_FRACTION)
-    hndl = next(body for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "HNDL")
-    assert hndl == model_layers.pack_indices(handles["edited"]) + model_layers.pack_indices(handles["interpolated"])
-    np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
     edited = model_layers.pack_indices(handles["edited"])
+    hndl = next(body for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "HNDL")
+    assert hndl == edited + model_layers.pack_indices(handles["interpolated"])
+    np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
     for forged, reason in ((hndl + b"\0", "has 1 trailing bytes"), (edited + b"\0" * 5, "too short"),
                            (edited + model_layers.pack_indices([]), "lists 0 handles"),
                            (edited + model_layers.pack_indices([0, 5, len(bending[0])]), "out of range")):
