@@ -54,7 +54,7 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     -------
     encoded : sequence_codec.EncodedSequence
     report : dict   totals (bytes, of which mesh_bytes and handle_bytes for the MESH and HNDL
-                    chunks; the handles listed in HNDL; bpvf, psnr, kg_error), why the given models were not used
+                    chunks; the handles listed in HNDL; the step schedule; bpvf, psnr, kg_error), why the given models were not used
                     (``model_coding_skipped``, or None) and one entry per layer
     """
     frames = check_frames(frames, encoder.R.shape[0])
@@ -78,7 +78,7 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     report = {"layers_count": T, "vertices": n, "size": encoder.size, "mode": encoded.header.mode,
               "key_interval": encoded.header.key_interval, "step": encoded.header.step,
               "bytes": len(encoded.data), "mesh_bytes": mesh_bytes, "handle_bytes": encoded.handle_bytes,
-              "handles": encoded.handle_count,
+              "handles": encoded.handle_count, "step_schedule": list(encoded.schedule),
               "bpvf": bits_per_vertex_frame(len(encoded.data), n, T),
               "bpvf_without_mesh": bits_per_vertex_frame(len(encoded.data) - mesh_bytes, n, T),
               "psnr": errors["psnr"], "kg_error": errors["kg_error"], "max_error": errors["max_error"],

@@ -29,6 +29,10 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    stream reaches any quality the quantizer allows despite the image's resampling floor. An
    inter stream's intra layers use a quarter step: every layer predicted from them inherits
    their error (cactus at 55 dB: 5.68 → 4.30 bpvf with handle prediction).
+   **Step schedules** (format version 16). A layer may scale the header's step by ``e / 8``:
+   rate control tries coarser intra layers, and inter layers alternately coarser and finer
+   (a time-share between two quantizers), and keeps a schedule where it saves bytes (elastic
+   cow at Draco 8-bit's psnr: see ``STEP_SCHEDULES``).
 
 An intra layer may instead send its positions rounded to the step (not dead-zoned) as integers,
 each predicted from its decoded neighbours (``core/parallelogram.py``, format version 11): no
@@ -80,17 +84,23 @@ HANDLE_PATIENCE = 3  # a group's layers stop trying a handle prediction after th
 HANDLE_KINDS = ("edited", "interpolated")  # the handle predictions a layer tries
 HANDLE_GROUP_BYTES_PER_VERTEX = 0.1  # what a group's handle trials must save before it starts (the decoder's factorization)
 KEY_STEP_RATIO = 0.25  # an inter stream's intra layers in quarter steps: every later layer inherits their error
+# Each layer's step in eighths of the header's: (intra layers, inter layers an even number of layers past
+# their group's intra one, an odd number). Rate control tries them in turn while they save bytes.
+STEP_SCHEDULES = ((8, 8, 8), (16, 8, 8), (16, 10, 6))
+MAX_STEP_EIGHTHS = 64  # a layer's step is at most 8 × the header's
 COEFFICIENT_STEP_RATIO = 0.125  # a predictor coefficient's rounding moves the prediction ≤ 1/16 step RMS per column
 MAX_COEFFICIENT = 2 ** 31 - 1  # quantized coefficients fit an integer block
 STEP_SAMPLE = 1024  # vertices (about) whose RMS sets the coefficient steps
 _QUANTIZED_COEFFICIENTS = 10  # the first format version whose predictor coefficients are integers, not f32
 SMOOTHING = 4  # neighbour-averaging passes over the predictor's layer differences (0: none, as in version 4)
 MAX_SMOOTHING = 64
-_INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED, _POSITIONS, _INTERPOLATED = 1, 2, 4, 8, 16, 32, 64  # layer flags
+# layer flags
+_INTRA, _IMAGE, _HANDLES, _FINE, _SMOOTHED, _POSITIONS, _INTERPOLATED, _SCALED = 1, 2, 4, 8, 16, 32, 64, 128
 _PREDICTED_POSITIONS = 11  # the first format version whose intra layers may send predicted positions
 _INTERPOLATED_HANDLES = 12  # the first whose handle layers may interpolate their offsets instead of editing
 _HALF_STEP_INTERPOLATION = 13  # the first whose interpolated offsets are in INTERPOLATED_STEP_RATIO steps
 _HANDLES_BY_KIND = 15  # the first whose HNDL chunk may list edited and interpolated layers' handles apart
+_STEP_SCHEDULES = 16  # the first whose layers may scale the header's step (FRAM flag 128 and a byte of eighths)
 
 
 def _dead_zone(x, zone):
@@ -160,6 +170,7 @@ class EncodedSequence:
     handle_bytes: int = 0  # of the HNDL chunk (0: no layer is handle-predicted)
     handle_count: int = 0  # handles listed in it
     dropped_images: bool = False  # smaller coded without the image layers it first chose
+    schedule: tuple = (8, 8, 8)  # the layers' steps in eighths of the header's (see STEP_SCHEDULES)
 
 
 @dataclass
@@ -716,8 +727,8 @@ class SequenceEncoder:
 
     def _encode(self, frames, step, mode="inter", key_interval=0, references=DEFAULT_REFERENCES,
                 image_ratios=WAVELET_RATIOS, frame_start=1, fps=24.0, progress=None, models=None,
-                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING, give_up_below=0, shared=None,
-                plain_intra=None):
+                handle_fraction=HANDLE_FRACTION, smoothing=SMOOTHING, schedule=STEP_SCHEDULES[0], give_up_below=0,
+                shared=None, plain_intra=None):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``: ``(EncodedSequence, the bits
         its image layers saved by the entropy estimate)``; ``(None, those bits)`` once, from the
         third layer on, twice their rate so far over every layer stays below ``give_up_below``.
@@ -730,6 +741,8 @@ class SequenceEncoder:
 
         ``smoothing``: neighbour-averaging passes over the differences an inter layer is
         predicted from (0: the raw decoded layers, as format version 4 predicts).
+
+        ``schedule``: each layer's step in eighths of ``step`` (see ``STEP_SCHEDULES``).
 
         ``handle_fraction``: handles per vertex offered to inter layers that a linear prediction
         misses by more than a quarter step (0: never), which try both handle predictions
@@ -755,6 +768,9 @@ class SequenceEncoder:
             raise ValueError(f"references must be between 1 and {MAX_REFERENCES}")
         if not 0 <= smoothing <= MAX_SMOOTHING:
             raise ValueError(f"smoothing must be between 0 and {MAX_SMOOTHING} passes")
+        if len(schedule) != 3 or not all(1 <= e <= MAX_STEP_EIGHTHS for e in schedule):
+            raise ValueError(f"a step schedule is three steps in eighths of the step (1 … {MAX_STEP_EIGHTHS}), "
+                             f"not {schedule}")
         too_large = size_problem(frames.shape[1], frames.shape[0])
         if too_large:
             raise ValueError(too_large)
@@ -783,6 +799,8 @@ class SequenceEncoder:
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
+            eighths = schedule[0] if intra else schedule[2 - _group_offset(k, header) % 2]
+            step = header.step * eighths / 8  # what the decoder derives from the layer's eighths
             if k in models:
                 model = models[k]
                 if intra or not 0 <= model.reference < k or model.reference in models:
@@ -810,7 +828,7 @@ class SequenceEncoder:
                 else:
                     payload, decoded[k], ratio, saved = self._code_residual(
                         k, intra, coefficients, prediction, target, step, image_ratios,
-                        fine=intra and mode == "inter", smoothed=smoothed)
+                        fine=intra and mode == "inter", smoothed=smoothed, eighths=eighths)
                     if intra and not ratio:  # from its frame alone: a pass without image layers codes it the same
                         plain_intra[k] = payload, decoded[k].copy(), ratio, saved
                 if predictor is not None and intra and k + 1 < len(frames) and not _is_intra(k + 1, header):
@@ -823,7 +841,8 @@ class SequenceEncoder:
                     interpolable = ("interpolated" in tries and handle_interpolation.size_problem(
                         n, len(handles["interpolated"]), interpolated + 1) is None)
                     trials = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
-                                                     target, step, image_ratios, smoothed, editable, interpolable)
+                                                     target, step, image_ratios, smoothed, editable, interpolable,
+                                                     eighths)
                     if editable and trials["edited"] is None:  # collapsed triangles in the group's rest layer
                         uneditable.add(group)
                     savings = {kind: len(payload) - len(trial[0]) for kind, trial in trials.items() if trial}
@@ -860,10 +879,10 @@ class SequenceEncoder:
         for info in infos:
             info.end += len(head)
         return EncodedSequence(bytes(head + data), header, infos, decoded, len(mesh), len(handle_chunk),
-                               len(handles["edited"]) if handle_chunk else 0), saved_bits
+                               len(handles["edited"]) if handle_chunk else 0, schedule=tuple(schedule)), saved_bits
 
     def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios,
-                           smoothed, editable=True, interpolable=True):
+                           smoothed, editable=True, interpolable=True, eighths=8):
         """Layer ``k`` coded on each handle prediction: ``{"edited": …, "interpolated": …}``, each
         what :meth:`_code_residual` returns, or None where that prediction is not available.
 
@@ -883,7 +902,7 @@ class SequenceEncoder:
                 pass
             else:
                 trials["edited"] = self._code_residual(k, False, coefficients, edit, target, step, image_ratios,
-                                                       offsets, smoothed=smoothed)
+                                                       offsets, smoothed=smoothed, eighths=eighths)
         if not interpolable:
             return trials
         try:
@@ -896,11 +915,12 @@ class SequenceEncoder:
             offsets = offsets.astype(np.int64)
             field = linear + interpolation.field(offsets * interpolated_step)
             trials["interpolated"] = self._code_residual(k, False, coefficients, field, target, step, image_ratios,
-                                                         offsets, smoothed=smoothed, interpolated=True)
+                                                         offsets, smoothed=smoothed, interpolated=True,
+                                                         eighths=eighths)
         return trials
 
     def _code_residual(self, k, intra, coefficients, prediction, target, step, image_ratios, offsets=None,
-                       fine=False, smoothed=False, interpolated=False):
+                       fine=False, smoothed=False, interpolated=False, eighths=8):
         """The cheapest of: vertex residual only, or an image layer at each ratio plus the rest.
 
         Candidates are ranked by an entropy estimate, so only the chosen one is packed; an intra
@@ -910,7 +930,8 @@ class SequenceEncoder:
         ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
         at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers); ``smoothed``: the predictor
         combines smoothed references (:func:`_differences`); ``interpolated``: ``offsets`` are
-        interpolated, not edited onto.
+        interpolated, not edited onto; ``eighths``: ``step`` in eighths of the header's, which
+        the layer sends unless it is 8.
         """
         step = step * KEY_STEP_RATIO if fine else step
         residual = target - prediction
@@ -931,7 +952,7 @@ class SequenceEncoder:
         bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
                  | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0) | (_INTERPOLATED if interpolated else 0))
-        payload = struct.pack("<IBB", k, flags, coefficients.shape[1])
+        payload = _layer_head(k, flags, coefficients.shape[1], eighths)
         if coefficients.size:  # one column's three channels after another
             payload += _pack_ints(coefficients.T)
         if offsets is not None:
@@ -946,7 +967,7 @@ class SequenceEncoder:
             q = np.rint(residual / step)
             if np.abs(q).max(initial=0) <= MAX_MAGNITUDE:
                 q = q.astype(np.int64)
-                positions = (struct.pack("<IBB", k, _INTRA | _POSITIONS | (_FINE if fine else 0), 0)
+                positions = (_layer_head(k, _INTRA | _POSITIONS | (_FINE if fine else 0), 0, eighths)
                              + _pack_ints(self.positions.residuals(q).ravel()))
                 if len(positions) < len(payload):
                     return positions, prediction + q * step, 0.0, 0.0
@@ -973,12 +994,25 @@ def _is_intra(k, header):
     return k == 0 or header.mode == "intra" or (header.key_interval and k % header.key_interval == 0)
 
 
+def _group_offset(k, header):
+    """How many layers past its group's intra layer layer ``k`` is."""
+    return k % header.key_interval if header.key_interval else k
+
+
+def _layer_head(k, flags, p, eighths):
+    """A FRAM payload's head: the layer, its flags, its predictor's coefficients per channel,
+    and (flag ``_SCALED``) its step in eighths of the header's when that is not 8."""
+    if eighths == 8:
+        return struct.pack("<IBB", k, flags, p)
+    return struct.pack("<IBBB", k, flags | _SCALED, p, eighths)
+
+
 class TargetOutOfReach(ValueError):
     """No vertex step reaches the rate control's target."""
 
 
 def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, handle_fractions=HANDLE_FRACTIONS,
-                      **options):
+                      step_schedules=STEP_SCHEDULES, **options):
     """Search the vertex step for a target ``psnr`` (the coarsest step reaching it) or ``bpvf``
     (the finest step within it). Returns the EncodedSequence.
 
@@ -995,17 +1029,20 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
     higher psnr within a rate), each from the step the previous one
     found and within a factor of 1.5 of it (5-10 more tries). Streams are compared at the target,
     not at one step: at a given step more handles also raise the psnr (cactus at 1.3e-4:
-    84.1 dB with 1 %, 86.8 dB with 8 %).
+    84.1 dB with 1 %, 86.8 dB with 8 %). Then, at the share kept, each of ``step_schedules``
+    after the first in turn, the same way.
     """
     frames = np.asarray(frames, dtype=np.float64)
     T, n = frames.shape[:2]
     report = options.pop("progress", None)
-    fractions = tuple(handle_fractions) if options.get("mode", "inter") == "inter" else (0.0,)
-    expected_tries = iterations + 3 + 6 * (len(fractions) - 1)
+    inter = options.get("mode", "inter") == "inter"
+    fractions = tuple(handle_fractions) if inter else (0.0,)
+    schedules = tuple(step_schedules) if inter else tuple(step_schedules)[:1]
+    expected_tries = iterations + 3 + 6 * (len(fractions) + len(schedules) - 2)
     attempts = []
-    plain_below = {}  # handle share → the coarsest step whose stream came out better without image layers
+    plain_below = {}  # (handle share, schedule) → the coarsest step whose stream came out better without image layers
 
-    def attempt(step, fraction):
+    def attempt(step, fraction, schedule):
         """``(encoded, margin)``: how far the result is on the good side of the target (≥ 0: reached)."""
         attempts.append(step)
         if report is not None:
@@ -1014,11 +1051,11 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
                 f"rate control, try {len(attempts)} (step {step:.3g}, {100 * fraction:g} % handles): {message}")
         # Image layers pay less the finer the step: below a step whose stream was smaller
         # without them, code without them at once rather than both ways.
-        plain = step <= plain_below.get(fraction, 0.0) and options.get("image_ratios", WAVELET_RATIOS)
-        encoded = encoder.encode(frames, step, handle_fraction=fraction, **dict(options, image_ratios=())
-                                 if plain else options)
+        plain = step <= plain_below.get((fraction, schedule), 0.0) and options.get("image_ratios", WAVELET_RATIOS)
+        encoded = encoder.encode(frames, step, handle_fraction=fraction, schedule=schedule,
+                                 **dict(options, image_ratios=()) if plain else options)
         if encoded.dropped_images:
-            plain_below[fraction] = max(step, plain_below.get(fraction, 0.0))
+            plain_below[fraction, schedule] = max(step, plain_below.get((fraction, schedule), 0.0))
         if psnr is not None:
             return encoded, sequence_errors(frames, encoded.decoded)["psnr"] - psnr
         return encoded, (bpvf - 8.0 * len(encoded.data) / (T * n)) / bpvf
@@ -1030,19 +1067,30 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
         return sequence_errors(frames, a.decoded)["psnr"] > sequence_errors(frames, b.decoded)["psnr"]
 
     start = step_for_psnr(bbox_diagonal(frames[0]), psnr if psnr is not None else 60.0)
+    chosen = {"fraction": fractions[0], "schedule": schedules[0]}
     try:
-        best, step = _search_step(lambda s: attempt(s, fractions[0]), start, 4.0, iterations, psnr is not None)
+        best, step = _search_step(lambda s: attempt(s, **chosen), start, 4.0, iterations, psnr is not None)
     except TargetOutOfReach:
         what = f"{psnr} dB" if psnr is not None else f"{bpvf} bpvf"
         raise TargetOutOfReach(f"{what} is out of reach for this sequence") from None
-    for fraction in fractions[1:]:
-        try:
-            trial, trial_step = _search_step(lambda s: attempt(s, fraction), step, 1.5, iterations, psnr is not None)
-        except TargetOutOfReach:
-            break
-        if not better(trial, best):
-            break
-        best, step = trial, trial_step
+
+    def climb(setting, values):
+        """Try ``values`` of one setting in turn, each from the step the last kept one found, while they win."""
+        nonlocal best, step
+        for value in values:
+            trial_setting = dict(chosen, **{setting: value})
+            try:
+                trial, trial_step = _search_step(lambda s: attempt(s, **trial_setting), step, 1.5, iterations,
+                                                 psnr is not None)
+            except TargetOutOfReach:
+                return
+            if not better(trial, best):
+                return
+            best, step = trial, trial_step
+            chosen[setting] = value
+
+    climb("fraction", fractions[1:])
+    climb("schedule", schedules[1:])
     return best
 
 
@@ -1238,12 +1286,17 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     intra = bool(flags & _INTRA)
     smoothed = bool(flags & _SMOOTHED)
     known = (_INTRA | _IMAGE | _HANDLES | _FINE | _SMOOTHED | (_POSITIONS if version >= _PREDICTED_POSITIONS else 0)
-             | (_INTERPOLATED if version >= _INTERPOLATED_HANDLES else 0))
+             | (_INTERPOLATED if version >= _INTERPOLATED_HANDLES else 0)
+             | (_SCALED if version >= _STEP_SCHEDULES else 0))
     if (intra != bool(_is_intra(k, header)) or flags & ~known
             or bool(flags & _FINE) != (intra and header.mode == "inter") or (smoothed and (intra or smoother is None))
             or (flags & _POSITIONS and (flags & (_IMAGE | _HANDLES) or not intra))
             or (flags & _INTERPOLATED and not flags & _HANDLES)):
         raise OwvError(f"layer {k} has flags {flags}, which this stream's mode does not allow")
+    eighths = r.unpack("<B")[0] if flags & _SCALED else 8
+    if not 1 <= eighths <= MAX_STEP_EIGHTHS or (flags & _SCALED and eighths == 8):
+        raise OwvError(f"layer {k} scales its step by {eighths} eighths (1 … {MAX_STEP_EIGHTHS}, 8 unsent)")
+    layer_step = header.step * eighths / 8
     refs = [] if intra else _reference_indices(k, header, model_coded)
     if p != (0 if intra else len(refs) + 3 + smoothed):
         raise OwvError(f"layer {k} has {p} predictor coefficients per channel")
@@ -1253,13 +1306,13 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     if version < _QUANTIZED_COEFFICIENTS:
         coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
     elif p:
-        steps = _coefficient_steps(refs, frames, header.step, used)
+        steps = _coefficient_steps(refs, frames, layer_step, used)
         coefficients = _unpack_ints(r, 3 * p, version).reshape(p, 3).T * steps
     else:
         coefficients = np.zeros((3, 0))
     if not np.isfinite(coefficients).all():
         raise OwvError(f"layer {k} has non-finite predictor coefficients")
-    step = header.step * (KEY_STEP_RATIO if flags & _FINE else 1)
+    step = layer_step * (KEY_STEP_RATIO if flags & _FINE else 1)
     if flags & _POSITIONS:
         try:
             q = positions.positions(_unpack_ints(r, 3 * header.vertices, version).reshape(-1, 3))
@@ -1278,7 +1331,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
             predict = predictor.interpolate
             ratio = INTERPOLATED_STEP_RATIO if version >= _HALF_STEP_INTERPOLATION else HANDLE_STEP_RATIO
         try:
-            V = predict(refs[0], frames[refs[0]], V, offsets, header.step * ratio)
+            V = predict(refs[0], frames[refs[0]], V, offsets, layer_step * ratio)
         except (ValueError, RuntimeError) as error:
             raise OwvError(f"layer {k} cannot be handle-predicted: {error}") from None
     if flags & _IMAGE:

@@ -63,7 +63,7 @@ def ours_at(encoder, frames, psnr, mode="inter", **options):
             "image_layers": sum(layer["image_layer"] for layer in report["layers"]),
             "handle_layers": sum(layer["handle_predicted"] for layer in report["layers"]),
             "interpolated_layers": sum(layer["handle_interpolated"] for layer in report["layers"]),
-            "handle_percent": 100 * report["handles"] / frames.shape[1]}
+            "handle_percent": 100 * report["handles"] / frames.shape[1], "step_schedule": report["step_schedule"]}
 
 
 def handle_rows(encoder, frames, name, peer, default):

@@ -299,6 +299,45 @@ def test_rate_control_reaches_the_psnr_and_keeps_within_the_rate(sphere, encoder
         compress_sequence(encoder, frames, bpvf=0.01)
 
 
+def test_a_step_schedule_scales_each_layer_and_decodes_as_encoded(sphere, encoder):
+    """Each layer sends its step in eighths of the header's; every inter coordinate stays within
+    the dead zone of its own layer's step, and the decoder reproduces the encoder's layers."""
+    frames, step = wobble(sphere[0], layers=6), 3e-4
+    encoded = encoder.encode(frames, step, schedule=(16, 10, 6))
+    heads = [body[4:7] for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
+    assert all(flags & 128 for flags, _, _ in heads) and [eighths for *_, eighths in heads] == [16, 10, 6, 10, 6, 10]
+    assert encoded.schedule == (16, 10, 6)
+    np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
+    worst = np.abs(encoded.decoded - frames).max(axis=(1, 2))[1:] / (step * np.array([10, 6, 10, 6, 10]) / 8)
+    assert np.all(worst <= sc.DEAD_ZONE + 1e-9) and worst.max() > 0.4
+    plain = encoder.encode(frames, step)
+    assert plain.data == encoder.encode(frames, step, schedule=(8, 8, 8)).data
+    assert not any(body[4] & 128 for kind, body, _ in owv_stream.read_chunks(plain.data) if kind == "FRAM")
+    for schedule in ((8, 8), (8, 0, 8), (8, 8, 65)):
+        with pytest.raises(ValueError, match="step schedule"):
+            encoder.encode(frames, step, schedule=schedule)
+
+
+@pytest.mark.parametrize("eighths", [0, 8, 65])
+def test_a_layer_step_out_of_range_is_refused(sphere, encoder, eighths):
+    encoded = encoder.encode(wobble(sphere[0], layers=3), 3e-4, schedule=(16, 10, 6))
+
+    def forge(kind, body):
+        return kind, body[:6] + bytes([eighths]) + body[7:] if kind == "FRAM" and body[0] == 2 else body
+
+    with pytest.raises(OwvError, match=f"layer 2 scales its step by {eighths} eighths"):
+        sc.decode_sequence(_rebuilt(encoded.data, forge))
+
+
+def test_rate_control_keeps_a_step_schedule_only_where_it_saves_bytes(sphere, encoder):
+    frames = wobble(sphere[0])
+    default = sc.encode_for_target(encoder, frames, psnr=60.0, step_schedules=sc.STEP_SCHEDULES[:1])
+    encoded, report = compress_sequence(encoder, frames, psnr=60.0)
+    assert tuple(report["step_schedule"]) in sc.STEP_SCHEDULES and report["psnr"] >= 60.0
+    assert len(encoded.data) <= len(default.data)
+    assert (len(encoded.data) < len(default.data)) == (tuple(report["step_schedule"]) != sc.STEP_SCHEDULES[0])
+
+
 @pytest.mark.parametrize("shape", ["affine", "jump"])
 def test_rate_control_search_by_false_position(sphere, monkeypatch, shape):
     """The step search on a psnr that is affine in the log step (as real ones nearly are) and on
@@ -322,7 +361,8 @@ def test_rate_control_search_by_false_position(sphere, monkeypatch, shape):
             return SimpleNamespace(decoded=psnr_at(step), data=b"", step=step, dropped_images=False)
 
     monkeypatch.setattr(sc, "sequence_errors", lambda frames, decoded: {"psnr": decoded})
-    found = sc.encode_for_target(Encoder(), frames, psnr=60.0, handle_fractions=(0.01,)).step
+    found = sc.encode_for_target(Encoder(), frames, psnr=60.0, handle_fractions=(0.01,),
+                                 step_schedules=sc.STEP_SCHEDULES[:1]).step
     assert found <= crossing * (1 + 1e-12) and psnr_at(found) >= 60.0
     if shape == "affine":
         assert len(tries) <= 5 and psnr_at(found) <= 60.01

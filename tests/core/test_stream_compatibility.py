@@ -1,6 +1,6 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format versions 4 to 15 and are never rewritten to
+The files in ``streams/`` were written at format versions 4 to 16 and are never rewritten to
 make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
 steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
 decoder's arithmetic changed, and streams users already have would decode differently. Only a
@@ -23,7 +23,7 @@ from tests.core.test_sequence_codec import bent_caps, wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12", 13: "_v13", 14: "_v14", 15: "_v15"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12", 13: "_v13", 14: "_v14", 15: "_v15", 16: "_v16"}  # the version 4 files kept their first names
 MODELLED = [version for version in owv_stream.READABLE if version >= 9]  # MODL chunks carry the network
 POSITIONED = [version for version in owv_stream.READABLE if version >= 11]  # intra layers as predicted positions
 
@@ -53,13 +53,14 @@ def positioned(version):
 # from version 13 interpolated offsets are in half steps, and the version 13 knight's layer 1 (68)
 # sends its vertex residuals as a block of runs; the version 14 streams' blocks (with varint
 # lengths and implied bit counts) are of every kind, and its knight's layer 4 is linear only (0); the
-# version 15 wobble's HNDL lists the handles of its edited layer 1 and of its interpolated ones apart.
+# version 15 wobble's HNDL lists the handles of its edited layer 1 and of its interpolated ones apart;
+# the version 16 knight's layers scale the step (128: its intra layer at 16 eighths, the others at 10 and 6).
 MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
                 8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16], 11: [9, 4, 20, 16, 16],
                 12: [9, 4, 84, 84, 84], 13: [9, 4, 84, 84, 84], 14: [9, 4, 84, 84, 84],
-                15: [9, 4, 84, 84, 84]}
+                15: [9, 4, 84, 84, 84], 16: [9, 4, 84, 84, 84]}
 POSITIONED_FLAGS = {11: [41, 0, 16, 16, 16], 12: [41, 68, 16, 16, 16], 13: [41, 68, 16, 16, 16], 14: [41, 68, 16, 84, 0],
-                    15: [41, 68, 16, 84, 16]}  # 32: intra positions; 68: interpolated
+                    15: [41, 68, 16, 84, 16], 16: [169, 196, 212, 144, 212]}  # 32: intra positions; 68: interpolated
 
 
 def _decoded_still(data):
@@ -124,12 +125,13 @@ def test_a_sequence_stream_with_predicted_positions_decodes_as_it_did(version):
                                                 (10, "layer 0 has flags 41"), (11, "layer 2 has flags 84"),
                                                 (12, "integer block of unknown kind 33"),
                                                 (13, "layer 0 chunk is too short"),
-                                                (14, "handles chunk has 79 trailing bytes")])
+                                                (14, "handles chunk has 79 trailing bytes"),
+                                                (15, "layer 0 has flags 169")])
 def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_came_later(relabelled, reason):
     # Huffman blocks came with 6, walked meshes with 7, bare ones with 8, predicted positions
     # with 11, interpolated handle offsets with 12, blocks of runs with 13, varint block lengths with 14,
-    # handles by kind with 15
-    source = (positioned if relabelled in (10, 12) else moving)(relabelled + 1).read_bytes()
+    # handles by kind with 15, scaled steps with 16
+    source = (positioned if relabelled in (10, 12, 15) else moving)(relabelled + 1).read_bytes()
     data = source[:4] + relabelled.to_bytes(2, "little") + source[6:]  # the CRCs do not cover the version
     with pytest.raises(owv_stream.OwvError, match=reason):
         sequence_codec.decode_sequence(data)
@@ -167,7 +169,8 @@ def _write():
     V, F = read_off(data_path("meshes", "decimated-knight.off"))  # a real mesh: its intra layer takes positions
     S, _ = parameterize(V, F)
     step = (1e-3 if version < 13 else 3e-3) * bbox_diagonal(V)  # from 13: coarse enough for a block of runs
-    knight = sequence_encoder(V, F, S, len(V), size=33).encode(wobble(V, layers=5), step).data
+    knight = sequence_encoder(V, F, S, len(V), size=33).encode(wobble(V, layers=5), step,
+                                                              schedule=(16, 10, 6)).data  # from 16: scaled steps
     POSITIONED.write_bytes(knight)
     np.savez_compressed(f"{POSITIONED}.npz", frames=sequence_codec.decode_sequence(knight).frames)
     print(f"wrote {STILL} ({len(data)} bytes), {MOVING} ({len(encoded.data)} bytes), {MODELLED} "
