@@ -86,6 +86,14 @@ def runs_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
 
 
+def scaled_stream():
+    """:func:`runs_stream`'s layers at the step schedule (16, 10, 6): every layer sends its
+    step in eighths of the header's (flag 128)."""
+    S, F, frames = _twisted_sphere(4, 0.05, 0.0175, 0.0125)
+    return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0,
+                                                             schedule=(16, 10, 6)).data
+
+
 def positions_stream():
     """Four layers of the 642-vertex sphere, its vertices in a random order and growing a little
     each time: its MESH chunk sends the walk order as a Lehmer number (order kind 3) and its
@@ -183,6 +191,7 @@ def run(args):
              ("handle-predicted sequence", bending_stream(), decode_sequence, "SEQH", total // 5),  # Laplacian solves
              ("Huffman-coded sequence", triples_stream(), decode_sequence, "SEQH", total // 2),
              ("run-coded sequence", runs_stream(), decode_sequence, "SEQH", total // 2),
+             ("scaled-step sequence", scaled_stream(), decode_sequence, "SEQH", total // 5),
              ("predicted-position sequence", positions_stream(), decode_sequence, "SEQH", total // 2),
              ("interpolated-handle sequence", interpolated_stream(), decode_sequence, "SEQH", total // 5),
              ("wavelet-network sequence", network_stream(), decode_sequence, "SEQH", total // 10))
