@@ -54,8 +54,9 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     -------
     encoded : sequence_codec.EncodedSequence
     report : dict   totals (bytes, of which mesh_bytes and handle_bytes for the MESH and HNDL
-                    chunks; the handles listed in HNDL; the step schedule; bpvf, psnr, kg_error), why the given models were not used
-                    (``model_coding_skipped``, or None) and one entry per layer
+                    chunks; the handles listed in HNDL; the step schedule; bpvf, psnr, kg_error),
+                    why the given models were not used (``model_coding_skipped``, or None) and
+                    one entry per layer
     """
     frames = check_frames(frames, encoder.R.shape[0])
     options["progress"] = progress

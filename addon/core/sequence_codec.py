@@ -32,7 +32,7 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    **Step schedules** (format version 16). A layer may scale the header's step by ``e / 8``:
    rate control tries coarser intra layers, and inter layers alternately coarser and finer
    (a time-share between two quantizers), and keeps a schedule where it saves bytes (elastic
-   cow at Draco 8-bit's psnr: see ``STEP_SCHEDULES``).
+   cow at Draco 8-bit's psnr: 32,851 → 31,921 bytes; the cactus keeps the plain one).
 
 An intra layer may instead send its positions rounded to the step (not dead-zoned) as integers,
 each predicted from its decoded neighbours (``core/parallelogram.py``, format version 11): no
@@ -170,7 +170,7 @@ class EncodedSequence:
     handle_bytes: int = 0  # of the HNDL chunk (0: no layer is handle-predicted)
     handle_count: int = 0  # handles listed in it
     dropped_images: bool = False  # smaller coded without the image layers it first chose
-    schedule: tuple = (8, 8, 8)  # the layers' steps in eighths of the header's (see STEP_SCHEDULES)
+    schedule: tuple = STEP_SCHEDULES[0]  # the layers' steps in eighths of the header's
 
 
 @dataclass
@@ -786,9 +786,12 @@ class SequenceEncoder:
         if too_costly:
             raise ValueError(too_costly)
         shared = {} if shared is None else shared
-        if mode == "inter" and ("handles", handle_fraction) not in shared:
-            shared["handles", handle_fraction] = handle_sets(frames, handle_fraction)
-        handles = shared["handles", handle_fraction] if mode == "inter" else None
+        handles = None
+        if mode == "inter":
+            key = ("handles", handle_fraction)
+            if key not in shared:
+                shared[key] = handle_sets(frames, handle_fraction)
+            handles = shared[key]
         predictor = _HandlePredictor(handles, self.faces, shared) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         interpolated = 0  # layers predicted by interpolated handle offsets
@@ -1040,7 +1043,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
     schedules = tuple(step_schedules) if inter else tuple(step_schedules)[:1]
     expected_tries = iterations + 3 + 6 * (len(fractions) + len(schedules) - 2)
     attempts = []
-    plain_below = {}  # (handle share, schedule) → the coarsest step whose stream came out better without image layers
+    plain_below = {}  # (handle share, schedule) → the coarsest step whose stream was smaller without image layers
 
     def attempt(step, fraction, schedule):
         """``(encoded, margin)``: how far the result is on the good side of the target (≥ 0: reached)."""
@@ -1048,7 +1051,9 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
         if report is not None:
             options["progress"] = lambda done, message: report(
                 min((len(attempts) - 1 + done) / expected_tries, 0.99),
-                f"rate control, try {len(attempts)} (step {step:.3g}, {100 * fraction:g} % handles): {message}")
+                f"rate control, try {len(attempts)} (step {step:.3g}, {100 * fraction:g} % handles"
+                f"{'' if schedule == STEP_SCHEDULES[0] else ', steps ' + ' / '.join(map(str, schedule)) + ' eighths'}"
+                f"): {message}")
         # Image layers pay less the finer the step: below a step whose stream was smaller
         # without them, code without them at once rather than both ways.
         plain = step <= plain_below.get((fraction, schedule), 0.0) and options.get("image_ratios", WAVELET_RATIOS)
@@ -1327,7 +1332,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         kind = "interpolated" if flags & _INTERPOLATED else "edited"
         offsets = _unpack_ints(r, 3 * len(predictor.handles[kind]), version).reshape(-1, 3)
         predict, ratio = predictor.predict, HANDLE_STEP_RATIO
-        if flags & _INTERPOLATED:
+        if kind == "interpolated":
             predict = predictor.interpolate
             ratio = INTERPOLATED_STEP_RATIO if version >= _HALF_STEP_INTERPOLATION else HANDLE_STEP_RATIO
         try:
