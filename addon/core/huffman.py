@@ -125,3 +125,16 @@ def decode(data, bit_count, count, lengths):
         raise ValueError(f"a Huffman block does not hold {count} codes in exactly {bit_count} bits" if exact else
                          f"a Huffman block does not hold {count} codes ending in its last of {len(data)} bytes")
     return table_symbol[window[starts]]
+
+
+def pack_lengths(lengths):
+    """Code lengths (k,) → ⌈k/2⌉ bytes of 4-bit nibbles, two symbols a byte, high nibble first
+    (an odd count padded with a 0)."""
+    lengths = np.append(np.asarray(lengths, dtype=np.int64), np.zeros(len(lengths) % 2, dtype=np.int64))
+    return (lengths[0::2] << 4 | lengths[1::2]).astype(np.uint8).tobytes()
+
+
+def unpack_lengths(data):
+    """Inverse of :func:`pack_lengths`: the ``2 · len(data)`` lengths (the pad included)."""
+    table = np.frombuffer(data, dtype=np.uint8).astype(np.int64)
+    return np.stack([table >> 4, table & 15], axis=1).ravel()

@@ -25,15 +25,21 @@ import struct
 import numpy as np
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from . import edgebreaker, permutation, varint
+from . import edgebreaker, huffman, permutation, varint
 from .owv_stream import VERSION, OwvError, Reader
 from .topology import graph_levels, vertex_adjacency
 
 UV_BITS = 12  # single-mesh streams: 1/16 pixel at 257², where the encoder measures at the exact positions
 SUBPIXEL_BITS = 2  # sequence streams: a quarter pixel, the image side's bits + 2 (see uv_bits_for)
 # vertex order kinds: Edgebreaker from version 7; 3 (version 11) is its walk with the order as a Lehmer number
-_IDENTITY, _TRAVERSAL, _EDGEBREAKER, _LEHMER_WALK = 0, 1, 2, 3
+# and 4 (version 17) its walk with the order predicted from each vertex's neighbours walked before it
+_IDENTITY, _TRAVERSAL, _EDGEBREAKER, _LEHMER_WALK, _NEIGHBOUR_WALK = 0, 1, 2, 3, 4
+_NEIGHBOUR_CHOICES = 16  # a vertex's index is one of 16 neighbour indices ± 1, or an escape (symbol 16)
 _LEHMER_VERSION = 11
+# Edgebreaker symbol codings from version 17 (a kind byte first; before: LZMA varints alone)
+_SYMBOLS_LZMA, _SYMBOLS_HUFFMAN = 0, 1
+_CODED_SYMBOLS = 17
+_SYMBOL_GROUP = 3  # symbols per Huffman symbol: 5³ = 125 of them
 # The walk's bound since format version 7, which readers keep. Its decoder is array operations
 # (a 655k-vertex icosphere: 0.2 s, 103 MiB at peak) but its encoder one Python step per
 # triangle; larger meshes keep the fan coder.
@@ -191,10 +197,114 @@ def _edgebreaker(F, n):
     if not np.array_equal(canonical_faces(faces), canonical_faces(F)):
         return None
     differences = struct.pack("<B", _EDGEBREAKER) + _walk(order)
+    differences = min(differences, struct.pack("<B", _NEIGHBOUR_WALK) + _pack_neighbour_order(
+        order, edgebreaker.decode_connectivity(symbols, n)), key=len)
     if n <= permutation.MAX_VALUES:  # a random file order: its Lehmer number is the least any coder needs
         lehmer = permutation.pack(order)
         differences = min(differences, struct.pack("<BI", _LEHMER_WALK, len(lehmer)) + lehmer, key=len)
-    return order, differences + _pack(symbols)
+    return order, differences + _pack_symbols(symbols)
+
+
+def _pack_symbols(symbols):
+    """Edgebreaker symbols (k,) in 0…4 as a kind byte and the smaller of their LZMA varints
+    and a canonical Huffman code of consecutive threes (a trailing group padded with zeros):
+    63 bytes of 4-bit code lengths, the codes' length (u32) and the codes. The symbols follow
+    each other closely (the elastic cow's 5,803: 1,007 bytes of order-0 entropy, 805 of
+    order 1), which LZMA's matches catch on some meshes (cactus: 1,318 bytes, Huffman about 1,370)
+    and not on others (cow: 1,080 bytes, Huffman 926)."""
+    groups = np.zeros(-(-len(symbols) // _SYMBOL_GROUP) * _SYMBOL_GROUP, dtype=np.int64)
+    groups[:len(symbols)] = symbols
+    groups = groups.reshape(-1, _SYMBOL_GROUP) @ 5 ** np.arange(_SYMBOL_GROUP - 1, -1, -1)
+    lengths = huffman.code_lengths(np.bincount(groups, minlength=5 ** _SYMBOL_GROUP))
+    _, codes = huffman.encode(groups, lengths)
+    coded = (struct.pack("<B", _SYMBOLS_HUFFMAN) + huffman.pack_lengths(lengths) + struct.pack("<I", len(codes))
+             + codes)
+    return min(struct.pack("<B", _SYMBOLS_LZMA) + _pack(symbols), coded, key=len)
+
+
+def _unpack_symbols(r, count, version):
+    """``count`` Edgebreaker symbols from :func:`_pack_symbols` (before version 17: LZMA varints)."""
+    kind = r.unpack("<B")[0] if version >= _CODED_SYMBOLS else _SYMBOLS_LZMA
+    if kind == _SYMBOLS_LZMA:
+        return _unpack(r, count)
+    if kind != _SYMBOLS_HUFFMAN:
+        raise OwvError(f"mesh chunk has an unknown Edgebreaker symbol coding {kind}")
+    lengths = huffman.unpack_lengths(r.take((5 ** _SYMBOL_GROUP + 1) // 2))
+    if lengths[-1]:
+        raise OwvError("mesh chunk gives a code to an Edgebreaker symbol group past 124")
+    try:
+        groups = huffman.decode(r.blob(), None, -(-count // _SYMBOL_GROUP), lengths)
+    except ValueError as error:
+        raise OwvError(f"mesh chunk: {error}") from None
+    symbols = (groups[:, None] // 5 ** np.arange(_SYMBOL_GROUP - 1, -1, -1) % 5).ravel()
+    if symbols[count:].any():
+        raise OwvError("mesh chunk pads its Edgebreaker symbols with something other than zeros")
+    return symbols[:count]
+
+
+def _earlier_neighbours(n, walked):
+    """Each vertex's neighbours walked before it, over faces ``walked`` (m, 3) in walk numbers:
+    ``(vertex, neighbour)`` (e,) each, by vertex then neighbour, and where each vertex's start (n + 1,)."""
+    edges = np.concatenate([walked[:, [0, 1]], walked[:, [1, 2]], walked[:, [2, 0]]])
+    edges = np.sort(edges, axis=1)[:, ::-1]  # (later, earlier)
+    edges = np.unique(edges, axis=0)  # sorted by the later vertex, then the earlier
+    return edges[:, 0], edges[:, 1], np.searchsorted(edges[:, 0], np.arange(n + 1))
+
+
+def _pack_neighbour_order(order, walked):
+    """The walk's vertex ``order`` (n,) (walk number → input index) told vertex by vertex as a
+    choice among its neighbours walked before it (``walked``: the faces in walk numbers): choice
+    ``2s`` is the input index one past the ``s``-th one's, ``2s + 1`` one before it; where none
+    fits, an escape and the difference to the index of the vertex walked just before. Layout: 9
+    bytes of 4-bit code lengths, the choices' canonical Huffman codes (u32 length, then the
+    codes), the escapes' differences (:func:`_pack`). A file order that follows the surface
+    mostly steps to a neighbour's neighbour (the elastic cow's: 1,936 against 2,066 bytes as
+    differences)."""
+    vertex, neighbour, _ = _earlier_neighbours(len(order), walked)
+    slot = np.arange(len(vertex)) - np.searchsorted(vertex, vertex)
+    candidate = np.where(order[vertex] == order[neighbour] + 1, 2 * slot,
+                         np.where(order[vertex] == order[neighbour] - 1, 2 * slot + 1, _NEIGHBOUR_CHOICES))
+    choices = np.full(len(order), _NEIGHBOUR_CHOICES, dtype=np.int64)
+    np.minimum.at(choices, vertex, np.minimum(candidate, _NEIGHBOUR_CHOICES))
+    escaped = np.flatnonzero(choices == _NEIGHBOUR_CHOICES)
+    lengths = huffman.code_lengths(np.bincount(choices, minlength=_NEIGHBOUR_CHOICES + 1))
+    _, codes = huffman.encode(choices, lengths)
+    steps = order[escaped] - np.where(escaped > 0, order[escaped - 1], 0)
+    return huffman.pack_lengths(lengths) + struct.pack("<I", len(codes)) + codes + _pack(steps)
+
+
+def _unpack_neighbour_order(r, n):
+    """``(choices (n,), the escapes' differences)`` of :func:`_pack_neighbour_order`, read before the faces."""
+    lengths = huffman.unpack_lengths(r.take((_NEIGHBOUR_CHOICES + 2) // 2))
+    if lengths[-1]:
+        raise OwvError("mesh chunk gives a code to a neighbour choice past the escape")
+    try:
+        choices = huffman.decode(r.blob(), None, n, lengths)
+    except ValueError as error:
+        raise OwvError(f"mesh chunk: {error}") from None
+    return choices, _unpack(r, int(np.count_nonzero(choices == _NEIGHBOUR_CHOICES)))
+
+
+def _neighbour_order(choices, steps, walked):
+    """The vertex order (n,) from :func:`_unpack_neighbour_order`'s parts and the walked faces:
+    each index is another's plus a step, the other walked earlier, so pointer doubling resolves
+    them all in log₂ n rounds."""
+    n = len(choices)
+    vertex, neighbour, start = _earlier_neighbours(n, walked)
+    escaped = choices == _NEIGHBOUR_CHOICES
+    slot = np.where(escaped, 0, choices // 2)
+    if (slot >= np.diff(start))[~escaped].any():
+        raise OwvError("mesh chunk's vertex order chooses a neighbour a vertex does not have")
+    reference = np.where(escaped, np.arange(n) - 1, neighbour[np.minimum(start[:-1] + slot, len(neighbour) - 1)])
+    reference[0] = n  # the first vertex's index is its step from 0 (a vertex n stands for 0)
+    value = np.zeros(n + 1, dtype=np.int64)
+    value[:n][escaped] = steps
+    value[:n][~escaped] = np.where(choices[~escaped] % 2, -1, 1)
+    pointer = np.append(reference, n)
+    while (pointer[:n] != n).any():  # value[i] sums the steps along i's references so far
+        value = value + value[pointer]
+        pointer = pointer[pointer]
+    return value[:n]
 
 
 def _positions(order, F, q):
@@ -257,13 +367,13 @@ def _fan_faces(r, n, m):
     return faces
 
 
-def _walked_faces(r, n, m):
+def _walked_faces(r, n, m, version):
     """Faces (m, 3) in walk numbers from Edgebreaker symbols (m − 1 of them: closed genus 0 has
     m = 2n − 4)."""
     if n < 4 or m != 2 * n - 4 or n > MAX_WALKED_VERTICES:
         raise OwvError(f"mesh chunk sends {m} faces over {n} vertices as a triangle walk, which needs a "
                        f"closed genus-0 mesh (2n − 4 faces) of at most {MAX_WALKED_VERTICES:,} vertices")
-    symbols = _unpack(r, m - 1)
+    symbols = _unpack_symbols(r, m - 1, version)
     try:
         return edgebreaker.decode_connectivity(symbols, n)
     except ValueError as error:
@@ -291,9 +401,16 @@ def decode_mesh(payload, vertices, version=VERSION, positions_optional=False):
             order = permutation.unpack(r.blob(), n)
         except ValueError as error:
             raise OwvError(f"mesh chunk's vertex order: {error}") from None
+    elif kind == _NEIGHBOUR_WALK and version >= _CODED_SYMBOLS:
+        neighbour_order = _unpack_neighbour_order(r, n)
     else:
         raise OwvError(f"mesh chunk has an unknown vertex order kind {kind} (for a version {version} stream)")
-    faces = _walked_faces(r, n, m) if kind in (_EDGEBREAKER, _LEHMER_WALK) else _fan_faces(r, n, m)
+    walked = kind in (_EDGEBREAKER, _LEHMER_WALK, _NEIGHBOUR_WALK)
+    faces = _walked_faces(r, n, m, version) if walked else _fan_faces(r, n, m)
+    if kind == _NEIGHBOUR_WALK:
+        order = _neighbour_order(*neighbour_order, faces)
+        if order.min() < 0 or order.max() >= n or np.bincount(order, minlength=n).max() != 1:
+            raise OwvError("mesh chunk's vertex order is not a permutation")
     F = order[faces]
     (positions,) = r.unpack("<B")
     q = np.empty((n, 2), dtype=np.int64)

@@ -25,7 +25,8 @@ Every layer ``V_k`` (n, 3) is coded in closed loop against what the decoder alre
    wavelet transformed, dead-zone quantized with step ``ratio · step`` and read back through
    ``R``. The encoder tries each ratio (and no image layer) and keeps the cheapest.
 3. **Per-vertex residual layer.** What the image misses is quantized with ``step`` at every
-   vertex (dead zone ``DEAD_ZONE · step``, so no coordinate is off by more than that), so the
+   vertex (dead zone ``DEAD_ZONE · step``, and in sparse layers no triple worth less than
+   ``TRIPLE_GAIN`` step², so no coordinate is off by more than ``ERROR_BOUND · step``), so the
    stream reaches any quality the quantizer allows despite the image's resampling floor. An
    inter stream's intra layers use a quarter step: every layer predicted from them inherits
    their error (cactus at 55 dB: 5.68 → 4.30 bpvf with handle prediction).
@@ -44,6 +45,7 @@ unfolded position, from which ``R`` is rebuilt. The encoder builds ``R`` from th
 quantized positions, so encoder and decoder predict from identical layers.
 """
 
+import hashlib
 import struct
 from dataclasses import dataclass, replace
 
@@ -65,6 +67,13 @@ MODES = ("intra", "inter")
 DEFAULT_REFERENCES = 8
 WAVELET_RATIOS = (1.0, 2.0, 4.0, 8.0)  # image-layer step / vertex step tried per layer
 DEAD_ZONE = 0.65  # residuals below 0.65 step are dropped: measured 6-11 % fewer bits at equal psnr
+# In a layer with under SPARSE_SHARE of its vertices' residual triples nonzero, a triple whose coding
+# cuts the squared error by less than TRIPLE_GAIN step² is dropped too (a lone triple costs its symbol
+# and a split run of zeros): elastic cow at fixed steps, 1.4 % fewer bytes at Draco 8-bit's psnr, none
+# at 10-bit's; cactus within ±0.5 %.
+SPARSE_SHARE = 0.5
+TRIPLE_GAIN = 0.5
+ERROR_BOUND = max(DEAD_ZONE, (1 + TRIPLE_GAIN) / 2)  # steps no vertex residual's coordinate is off by more than
 MAX_LAYERS = 100_000
 MAX_VERTEX_LAYERS = 1 << 25  # vertices × layers: the decoded frames are at most 768 MiB of float64
 MAX_REFERENCES = 64
@@ -106,6 +115,17 @@ _STEP_SCHEDULES = 16  # the first whose layers may scale the header's step (FRAM
 def _dead_zone(x, zone):
     """Integers for ``x``: 0 while |x| < zone, then rounding toward zero past the zone."""
     return (np.sign(x) * np.floor(np.abs(x) + 1.0 - zone)).astype(np.int64)
+
+
+def _vertex_ints(x):
+    """The vertex residual's ints (n, 3) for ``x`` (n, 3) in steps: dead-zoned coordinates, and
+    in a sparse layer no triple that gains less than ``TRIPLE_GAIN`` step². A dropped triple's
+    coordinates are each under ``(1 + TRIPLE_GAIN) / 2`` (a coded ±1 gains 2|x| − 1), so none is
+    off by more than ``ERROR_BOUND`` steps."""
+    q = _dead_zone(x, DEAD_ZONE)
+    if np.count_nonzero(q.any(axis=1)) < SPARSE_SHARE * len(q):
+        q[np.einsum("ij,ij->i", x, x) - np.einsum("ij,ij->i", x - q, x - q) < TRIPLE_GAIN] = 0
+    return q
 
 
 def size_problem(vertices, layers):
@@ -194,9 +214,13 @@ _GROUP, _RADIUS = 3, 1  # values per Huffman symbol, and the largest magnitude i
 _BASE = 2 * _RADIUS + 1  # values a symbol's digit spells out
 _ESCAPE = _BASE ** _GROUP  # the symbol of a triple with a larger value (27)
 _RUNS = 0x21  # kind byte of a block of zero-triple runs and the triples between them (format version 13)
+_LEARNED_RUNS = 0x22  # kind byte of a block of runs in codes learned from the layers before (format version 17)
 PLAIN_KINDS = frozenset((1, 2, 4, _RICE))
 _RUN_BLOCKS = 13  # the first format version whose integer blocks may be runs
 _COMPACT_BLOCKS = 14  # the first whose blocks send varint lengths and leave their codes' bit counts implied
+_COMPACT_LAYERS = 17  # the first whose FRAM heads are compact, whose layers' last block runs to the chunk's end,
+# whose inter layers' vertex residuals may take learned codes and whose HNDL lists are Rice-coded gaps
+LEARNED_RUN_CAP = 24  # runs of this many zero triples or more take the learned run code's escape symbol
 
 
 def block_kinds(version):
@@ -204,17 +228,19 @@ def block_kinds(version):
     return PLAIN_KINDS | ({_TRIPLES} if version >= 6 else set()) | ({_RUNS} if version >= _RUN_BLOCKS else set())
 
 
-def _block(kind, packed):
-    """An integer block: its kind byte, the payload's length as a varint, the payload."""
-    return bytes([kind]) + varint.encode([len(packed)]) + packed
+def _block(kind, packed, last=False):
+    """An integer block: its kind byte, the payload's length as a varint (unless the block is
+    the ``last`` of its chunk, which implies it; format version 17), the payload."""
+    return bytes([kind]) + (b"" if last else varint.encode([len(packed)])) + packed
 
 
-def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KINDS):
+def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KINDS, learned=None, last=False):
     """Signed ints (k,) → an integer block (:func:`_block`) of whichever of ``kinds`` (Rice
     always among them) is smallest: raw LZMA2 of the narrowest little-endian array, a Rice
     code of the zigzagged values, or (k a multiple of 3) a Huffman code of the triples
-    (:func:`_pack_huffman`) or the runs of zero triples (:func:`_pack_runs`). ``escapes``: the
-    kinds a Huffman block's escaped triples may take."""
+    (:func:`_pack_huffman`) or the runs of zero triples (:func:`_pack_runs`), or those runs in
+    the codes ``learned`` (:class:`LearnedCodes`, None: not tried) gives (:func:`_pack_learned`).
+    ``escapes``: the kinds a Huffman block's escaped triples may take; ``last``: see :func:`_block`."""
     values = np.asarray(values, dtype=np.int64).ravel()
     peak = int(np.abs(values).max()) if values.size else 0
     width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
@@ -234,7 +260,80 @@ def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KIND
         coded = _pack_runs(values)
         if coded is not None and len(coded) < len(packed):
             width, packed = _RUNS, coded
-    return _block(width, packed)
+    if learned is not None and values.size % _GROUP == 0:
+        coded = _pack_learned(values, learned)
+        if len(coded) < len(packed):
+            width, packed = _LEARNED_RUNS, coded
+    return _block(width, packed, last)
+
+
+def _triple_symbols(t):
+    """Triples (m, 3) → (their Huffman symbols (m,): 0…26 for values in −1…1, ``_ESCAPE`` for
+    any other, and which are escaped (m,))."""
+    escaped = (np.abs(t) > _RADIUS).any(axis=1)
+    digits = np.where(escaped[:, None], 0, t + _RADIUS)
+    return np.where(escaped, _ESCAPE, digits @ _BASE ** np.arange(_GROUP - 1, -1, -1)), escaped
+
+
+def _symbol_triples(symbols):
+    """Inverse of :func:`_triple_symbols` for the triples it spells out (escaped ones: zeros)."""
+    return np.where((symbols == _ESCAPE)[:, None], 0,
+                    symbols[:, None] // _BASE ** np.arange(_GROUP - 1, -1, -1) % _BASE - _RADIUS)
+
+
+def _runs_of(values):
+    """``values`` (3m,) → (the indices (j,) of its nonzero triples, the runs (j,) of zero
+    triples before each)."""
+    kept = np.flatnonzero(values.reshape(-1, _GROUP).any(axis=1))
+    return kept, np.diff(kept, prepend=-1) - 1
+
+
+class LearnedCodes:
+    """Huffman codes for a layer's vertex residuals, learned from the layers coded before it
+    (format version 17): the counts of the run lengths (``LEARNED_RUN_CAP`` and more: one
+    escape symbol) and of the nonzero triples' symbols in the vertex residuals of the inter
+    layers of its group coded at the same step, each count plus one so that every symbol has
+    a code. Encoder and decoder keep the same counts, so a block in these codes sends no table.
+
+    A group's residuals keep much the same statistics layer to layer, and a table per block
+    cost the elastic cow's at Draco 8-bit's psnr 14 bytes of every 340 (its runs' Rice codes
+    3,630 bytes against 2,963 of entropy, its triples' Huffman codes 4,013 against 3,268)."""
+
+    def __init__(self):
+        self.runs = np.zeros(LEARNED_RUN_CAP + 1, dtype=np.int64)
+        self.triples = np.zeros(_ESCAPE + 1, dtype=np.int64)
+        self._lengths = None
+
+    def add(self, values):
+        """Count a coded layer's vertex residual ints (3n,)."""
+        kept, runs = _runs_of(np.asarray(values).ravel())
+        self.runs += np.bincount(np.minimum(runs, LEARNED_RUN_CAP), minlength=LEARNED_RUN_CAP + 1)
+        symbols, _ = _triple_symbols(np.asarray(values).reshape(-1, _GROUP)[kept])
+        self.triples += np.bincount(symbols, minlength=_ESCAPE + 1)
+        self._lengths = None
+
+    def lengths(self):
+        """The code lengths (LEARNED_RUN_CAP + 1,) of the runs and (28,) of the triples."""
+        if self._lengths is None:
+            self._lengths = huffman.code_lengths(self.runs + 1), huffman.code_lengths(self.triples + 1)
+        return self._lengths
+
+
+def _pack_learned(values, learned):
+    """The runs of zero triples of ``values`` (3m,) and the triples between them in the codes
+    of ``learned``. Layout: the count j of nonzero triples (varint), the escaped triples' integer
+    block, the block of the escaped runs less ``LEARNED_RUN_CAP``, the triples' codes' length
+    (varint), their codes (MSB first, zero-padded to a byte), then the runs' codes to the
+    block's end."""
+    t = values.reshape(-1, _GROUP)
+    kept, runs = _runs_of(values)
+    symbols, escaped = _triple_symbols(t[kept])
+    run_lengths, triple_lengths = learned.lengths()
+    _, triple_codes = huffman.encode(symbols, triple_lengths)
+    _, run_codes = huffman.encode(np.minimum(runs, LEARNED_RUN_CAP), run_lengths)
+    return (varint.encode([len(kept)]) + _pack_ints(t[kept][escaped], PLAIN_KINDS)
+            + _pack_ints(runs[runs >= LEARNED_RUN_CAP] - LEARNED_RUN_CAP, PLAIN_KINDS)
+            + varint.encode([len(triple_codes)]) + triple_codes + run_codes)
 
 
 def _pack_huffman(values, escapes=PLAIN_KINDS):
@@ -251,13 +350,10 @@ def _pack_huffman(values, escapes=PLAIN_KINDS):
     the block's end, which implies their bit count (before format version 14: a u32 bit count
     and the codes came before the escapes)."""
     t = values.reshape(-1, _GROUP)
-    escaped = (np.abs(t) > _RADIUS).any(axis=1)
-    digits = np.where(escaped[:, None], 0, t + _RADIUS)
-    symbols = np.where(escaped, _ESCAPE, digits @ _BASE ** np.arange(_GROUP - 1, -1, -1))
+    symbols, escaped = _triple_symbols(t)
     lengths = huffman.code_lengths(np.bincount(symbols, minlength=_ESCAPE + 1))  # 28: whole bytes of nibbles
     _, codes = huffman.encode(symbols, lengths)
-    table = (lengths[0::2] << 4 | lengths[1::2]).astype(np.uint8).tobytes()
-    return table + _pack_ints(t[escaped], escapes) + codes
+    return huffman.pack_lengths(lengths) + _pack_ints(t[escaped], escapes) + codes
 
 
 def _pack_runs(values):
@@ -275,10 +371,9 @@ def _pack_runs(values):
     triples are never tried with LZMA, which seldom wins on them: its calls are the encoder's
     largest cost."""
     t = values.reshape(-1, _GROUP)
-    kept = np.flatnonzero(t.any(axis=1))
+    kept, runs = _runs_of(values)
     if 2 * len(kept) > len(t):
         return None
-    runs = np.diff(kept, prepend=-1) - 1
     return (varint.encode([len(kept)]) + _pack_ints(t[kept], {_RICE, _TRIPLES}, escapes={_RICE})
             + rice.encode(runs, rice.best_k(runs)[0]))
 
@@ -287,8 +382,7 @@ def _unpack_huffman(blob, count, what, version):
     if count % _GROUP:
         raise OwvError(f"{what} chunk has a Huffman block of triples for {count} values")
     r = Reader(blob, what)
-    table = np.frombuffer(r.take((_ESCAPE + 2) // 2), dtype=np.uint8).astype(np.int64)
-    lengths = np.stack([table >> 4, table & 15], axis=1).ravel()
+    lengths = huffman.unpack_lengths(r.take((_ESCAPE + 2) // 2))
     if version >= _COMPACT_BLOCKS:  # the escapes' block first, decoded once the codes say how many
         escapes = Reader(r.block(), what)
         bit_count, codes = None, r.take(len(blob) - r.offset)
@@ -299,7 +393,7 @@ def _unpack_huffman(blob, count, what, version):
         symbols = huffman.decode(codes, bit_count, count // _GROUP, lengths)
     except ValueError as error:
         raise OwvError(f"{what} chunk: {error}") from None
-    t = symbols[:, None] // _BASE ** np.arange(_GROUP - 1, -1, -1) % _BASE - _RADIUS
+    t = _symbol_triples(symbols)
     escaped = symbols == _ESCAPE
     t[escaped] = _unpack_ints(escapes, _GROUP * int(escaped.sum()), version, PLAIN_KINDS).reshape(-1, _GROUP)
     if r.offset != len(blob) or escapes.offset != len(escapes.data):
@@ -322,32 +416,79 @@ def _unpack_runs(blob, count, what, version):
         runs = rice.decode(r.take(len(blob) - r.offset) if compact else r.blob(), kept, compact)
     except ValueError as error:
         raise OwvError(f"{what} chunk: {error}") from None
-    if kept and runs.max() >= triples:
-        raise OwvError(f"{what} chunk has a run past its {triples} triples")
-    ends = np.cumsum(runs.astype(np.int64) + 1) - 1
-    if kept and ends[-1] >= triples:
-        raise OwvError(f"{what} chunk has runs past its {triples} triples")
+    ends = _run_ends(runs, triples, what)
     if not compact:
         nonzero = _unpack_ints(r, _GROUP * kept, version, PLAIN_KINDS | {_TRIPLES})
-    t = np.zeros((triples, _GROUP), dtype=np.int64)
-    t[ends] = nonzero.reshape(-1, _GROUP)
     if r.offset != len(blob):
         raise OwvError(f"{what} chunk has {len(blob) - r.offset} bytes after a block of runs")
+    return _place_triples(nonzero, ends, triples)
+
+
+def _run_ends(runs, triples, what):
+    """Where the triples after ``runs`` (j,) of zero triples lie, or OwvError past ``triples``."""
+    if len(runs) and runs.max() >= triples:
+        raise OwvError(f"{what} chunk has a run past its {triples} triples")
+    ends = np.cumsum(runs.astype(np.int64) + 1) - 1
+    if len(runs) and ends[-1] >= triples:
+        raise OwvError(f"{what} chunk has runs past its {triples} triples")
+    return ends
+
+
+def _place_triples(nonzero, ends, triples):
+    t = np.zeros((triples, _GROUP), dtype=np.int64)
+    t[ends] = nonzero.reshape(-1, _GROUP)
     return t.ravel()
 
 
-def _unpack_ints(reader, count, version=owv_stream.VERSION, kinds=None):
+def _unpack_learned(blob, count, what, version, learned):
+    if count % _GROUP:
+        raise OwvError(f"{what} chunk has a learned block of runs for {count} values")
+    r = Reader(blob, what)
+    triples = count // _GROUP
+    kept = r.varint()
+    if kept > triples:
+        raise OwvError(f"{what} chunk has a block of {kept} runs for {triples} triples")
+    escaped_triples, escaped_runs = Reader(r.block(), what), Reader(r.block(), what)
+    triple_codes = r.take(r.varint())
+    run_lengths, triple_lengths = learned.lengths()
+    try:
+        symbols = huffman.decode(triple_codes, None, kept, triple_lengths)
+        runs = huffman.decode(r.take(len(blob) - r.offset), None, kept, run_lengths)
+    except ValueError as error:
+        raise OwvError(f"{what} chunk: {error}") from None
+    nonzero = _symbol_triples(symbols)
+    escaped = symbols == _ESCAPE
+    nonzero[escaped] = _unpack_ints(escaped_triples, _GROUP * int(escaped.sum()), version,
+                                    PLAIN_KINDS).reshape(-1, _GROUP)
+    long = runs == LEARNED_RUN_CAP
+    extra = _unpack_ints(escaped_runs, int(long.sum()), version, PLAIN_KINDS)
+    if escaped_triples.offset != len(escaped_triples.data) or escaped_runs.offset != len(escaped_runs.data):
+        raise OwvError(f"{what} chunk has bytes after a learned block's escapes")
+    if (extra < 0).any() or not nonzero.any(axis=1).all():
+        raise OwvError(f"{what} chunk has a learned block with a negative run or a zero triple")
+    runs[long] += extra
+    return _place_triples(nonzero, _run_ends(runs, triples, what), triples)
+
+
+def _unpack_ints(reader, count, version=owv_stream.VERSION, kinds=None, learned=None, last=False):
     """Inverse of :func:`_pack_ints` for ``count`` values in a block of a stream of format
-    ``version``, of one of ``kinds`` (None: all that version knows)."""
+    ``version``, of one of ``kinds`` (None: all that version knows) or, with ``learned``, in
+    its codes; ``last``: the block runs to the end of ``reader``'s payload."""
     (width,) = reader.unpack("<B")
-    if width not in (block_kinds(version) if kinds is None else kinds):
+    allowed = block_kinds(version) if kinds is None else kinds
+    if width not in allowed and not (width == _LEARNED_RUNS and learned is not None):
         raise OwvError(f"{reader.what} chunk has an integer block of unknown kind {width}")
     compact = version >= _COMPACT_BLOCKS
-    blob = reader.take(reader.varint()) if compact else reader.blob()
+    if last:
+        blob = reader.take(len(reader.data) - reader.offset)
+    else:
+        blob = reader.take(reader.varint()) if compact else reader.blob()
     if width == _TRIPLES:
         return _unpack_huffman(blob, count, reader.what, version)
     if width == _RUNS:
         return _unpack_runs(blob, count, reader.what, version)
+    if width == _LEARNED_RUNS:
+        return _unpack_learned(blob, count, reader.what, version, learned)
     try:
         if width == _RICE:
             return varint.unzigzag(rice.decode(blob, count, compact))
@@ -688,6 +829,17 @@ class SequenceEncoder:
         self.positions = _positions_predictor(len(uv), self.faces)  # None: too many levels to decode
         self.size = size
         self._trained = {}  # (deformation, its rest layer's bytes) → (start, network); rate control re-encodes
+        self._handle_frames, self._handle_sets = None, {}  # the last frames' digest, and their handle_sets by share
+
+    def _handles_for(self, frames, fraction):
+        """:func:`handle_sets` of ``frames`` at ``fraction``, kept while the same frames are coded
+        (rate control's tries: cactus 15-48 ms each, armadillo bend 53 ms; the digest 1-5 ms)."""
+        key = hashlib.blake2b(np.ascontiguousarray(frames), digest_size=16).digest()
+        if key != self._handle_frames:
+            self._handle_frames, self._handle_sets = key, {}
+        if fraction not in self._handle_sets:
+            self._handle_sets[fraction] = handle_sets(frames, fraction)
+        return self._handle_sets[fraction]
 
     def _trained_model(self, model, rest):
         """``model`` with its network and start (:func:`model_layers.trained`), trained once per rest layer."""
@@ -712,7 +864,7 @@ class SequenceEncoder:
         Keyword options are those of :meth:`_encode`.
         """
         positions_bits = 8 * (len(self.mesh_payload) - len(self.bare_mesh_payload))
-        shared = {}  # both passes share their handles and the handle predictions' factorizations and interpolations
+        shared = {}  # both passes share the handle predictions' factorizations and interpolations
         plain_intra = {}  # and the intra layers the first pass gave no image part
         encoded, saved_bits = self._encode(frames, step, image_ratios=image_ratios,
                                            give_up_below=positions_bits if image_ratios else 0, shared=shared,
@@ -732,8 +884,7 @@ class SequenceEncoder:
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``: ``(EncodedSequence, the bits
         its image layers saved by the entropy estimate)``; ``(None, those bits)`` once, from the
         third layer on, twice their rate so far over every layer stays below ``give_up_below``.
-        ``shared``: what passes over the same ``frames`` share: their :func:`handle_sets` (armadillo
-        bend: 54 ms), under ``("handles", handle_fraction)``, and the handle predictor's cache (see
+        ``shared``: what passes over the same ``frames`` share: the handle predictor's cache (see
         :class:`_HandlePredictor`). ``plain_intra``:
         {layer: what :meth:`_code_residual` returned} for intra layers coded without an image part,
         which a later pass without image layers takes as they are (the armadillo bend's rest
@@ -788,10 +939,7 @@ class SequenceEncoder:
         shared = {} if shared is None else shared
         handles = None
         if mode == "inter":
-            key = ("handles", handle_fraction)
-            if key not in shared:
-                shared[key] = handle_sets(frames, handle_fraction)
-            handles = shared[key]
+            handles = self._handles_for(frames, handle_fraction)
         predictor = _HandlePredictor(handles, self.faces, shared) if handles is not None else None
         uneditable, edited = set(), []  # groups whose rest cannot be edited; the group of each edited layer
         interpolated = 0  # layers predicted by interpolated handle offsets
@@ -800,10 +948,12 @@ class SequenceEncoder:
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
         saved_bits = 0.0
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
+        learned = {}  # the group's LearnedCodes at each step, in eighths
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
             eighths = schedule[0] if intra else schedule[2 - _group_offset(k, header) % 2]
             step = header.step * eighths / 8  # what the decoder derives from the layer's eighths
+            codes = _learned_codes(learned, intra, eighths)
             if k in models:
                 model = models[k]
                 if intra or not 0 <= model.reference < k or model.reference in models:
@@ -827,13 +977,13 @@ class SequenceEncoder:
                     group, *_ = indices = _reference_indices(k, header, models)
                     coefficients, prediction, smoothed = _best_predictor(indices, decoded, smoother, target, step)
                 if intra and k in plain_intra:
-                    payload, decoded[k], ratio, saved = plain_intra[k]
+                    payload, decoded[k], ratio, saved, ints = plain_intra[k]
                 else:
-                    payload, decoded[k], ratio, saved = self._code_residual(
+                    payload, decoded[k], ratio, saved, ints = self._code_residual(
                         k, intra, coefficients, prediction, target, step, image_ratios,
-                        fine=intra and mode == "inter", smoothed=smoothed, eighths=eighths)
+                        fine=intra and mode == "inter", smoothed=smoothed, eighths=eighths, learned=codes)
                     if intra and not ratio:  # from its frame alone: a pass without image layers codes it the same
-                        plain_intra[k] = payload, decoded[k].copy(), ratio, saved
+                        plain_intra[k] = payload, decoded[k].copy(), ratio, saved, ints
                 if predictor is not None and intra and k + 1 < len(frames) and not _is_intra(k + 1, header):
                     predictor.prepare(k, decoded[k])  # the group's inter layers may try handles
                 tries = [] if predictor is None or intra else [
@@ -845,7 +995,7 @@ class SequenceEncoder:
                         n, len(handles["interpolated"]), interpolated + 1) is None)
                     trials = self._code_with_handles(k, predictor, decoded[group], group, coefficients, prediction,
                                                      target, step, image_ratios, smoothed, editable, interpolable,
-                                                     eighths)
+                                                     eighths, codes)
                     if editable and trials["edited"] is None:  # collapsed triangles in the group's rest layer
                         uneditable.add(group)
                     savings = {kind: len(payload) - len(trial[0]) for kind, trial in trials.items() if trial}
@@ -859,18 +1009,20 @@ class SequenceEncoder:
                     if best == "edited" and not (group in edited or unpaid[group] > HANDLE_GROUP_BYTES_PER_VERTEX * n):
                         best = "interpolated" if savings.get("interpolated", 0) > 0 else None
                     if best is not None:
-                        payload, decoded[k], ratio, saved = trials[best]
+                        payload, decoded[k], ratio, saved, ints = trials[best]
                         if best == "edited":
                             edited.append(group)
                         else:
                             interpolated += 1
+                if codes is not None:
+                    codes.add(ints)
                 saved_bits += saved
                 if give_up_below and k >= 2 and 2 * saved_bits * len(frames) < give_up_below * (k + 1):
                     return None, saved_bits
                 data += owv_stream.chunk("FRAM", payload)
+                flags = _frame_flags(payload)
                 infos.append(LayerInfo(k, intra, ratio, len(payload) + 12, len(data),
-                                       handle_predicted=bool(payload[4] & _HANDLES),
-                                       interpolated=bool(payload[4] & _INTERPOLATED)))
+                                       handle_predicted=bool(flags & _HANDLES), interpolated=bool(flags & _INTERPOLATED)))
             if progress:
                 progress((k + 1) / len(frames), f"layer {k + 1} of {len(frames)}")
         head = bytearray(owv_stream.header_bytes() + owv_stream.chunk("SEQH", _header_payload(header)))
@@ -885,7 +1037,7 @@ class SequenceEncoder:
                                len(handles["edited"]) if handle_chunk else 0, schedule=tuple(schedule)), saved_bits
 
     def _code_with_handles(self, k, predictor, rest, group, coefficients, linear, target, step, image_ratios,
-                           smoothed, editable=True, interpolable=True, eighths=8):
+                           smoothed, editable=True, interpolable=True, eighths=8, learned=None):
         """Layer ``k`` coded on each handle prediction: ``{"edited": …, "interpolated": …}``, each
         what :meth:`_code_residual` returns, or None where that prediction is not available.
 
@@ -905,7 +1057,7 @@ class SequenceEncoder:
                 pass
             else:
                 trials["edited"] = self._code_residual(k, False, coefficients, edit, target, step, image_ratios,
-                                                       offsets, smoothed=smoothed, eighths=eighths)
+                                                       offsets, smoothed=smoothed, eighths=eighths, learned=learned)
         if not interpolable:
             return trials
         try:
@@ -919,17 +1071,18 @@ class SequenceEncoder:
             field = linear + interpolation.field(offsets * interpolated_step)
             trials["interpolated"] = self._code_residual(k, False, coefficients, field, target, step, image_ratios,
                                                          offsets, smoothed=smoothed, interpolated=True,
-                                                         eighths=eighths)
+                                                         eighths=eighths, learned=learned)
         return trials
 
     def _code_residual(self, k, intra, coefficients, prediction, target, step, image_ratios, offsets=None,
-                       fine=False, smoothed=False, interpolated=False, eighths=8):
+                       fine=False, smoothed=False, interpolated=False, eighths=8, learned=None):
         """The cheapest of: vertex residual only, or an image layer at each ratio plus the rest.
 
         Candidates are ranked by an entropy estimate, so only the chosen one is packed; an intra
         layer also packs its positions, predicted across the mesh, and keeps them if smaller.
-        Returns the payload, the decoded layer, the image ratio (0: none) and the bits the image
-        saved.
+        Returns the payload, the decoded layer, the image ratio (0: none), the bits the image
+        saved and the vertex residual's ints (n, 3), which ``learned`` (:class:`LearnedCodes` or
+        None) may code.
         ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
         at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers); ``smoothed``: the predictor
         combines smoothed references (:func:`_differences`); ``interpolated``: ``offsets`` are
@@ -938,7 +1091,7 @@ class SequenceEncoder:
         """
         step = step * KEY_STEP_RATIO if fine else step
         residual = target - prediction
-        qv = _dead_zone(residual / step, DEAD_ZONE)
+        qv = _vertex_ints(residual / step)
         candidates = [(_estimated_bits(qv), 0.0, None, qv)]
         analysed = wavelet_codec.analyze(self.B @ residual, self.lay, np.zeros(3)) if image_ratios else None
         for ratio in sorted(image_ratios, reverse=True):  # coarse to fine, while the estimate improves
@@ -947,7 +1100,7 @@ class SequenceEncoder:
             if not q.any():
                 continue
             approximation = self.R @ wavelet_codec.synthesize(q * image_step, self.lay, np.zeros(3))
-            qv = _dead_zone((residual - approximation) / step, DEAD_ZONE)
+            qv = _vertex_ints((residual - approximation) / step)
             bits = _estimated_bits(q) + _estimated_bits(qv)
             if len(candidates) > 1 and bits > candidates[-1][0]:
                 break
@@ -955,7 +1108,7 @@ class SequenceEncoder:
         bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
                  | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0) | (_INTERPOLATED if interpolated else 0))
-        payload = _layer_head(k, flags, coefficients.shape[1], eighths)
+        payload = _layer_head(k, flags, eighths)
         if coefficients.size:  # one column's three channels after another
             payload += _pack_ints(coefficients.T)
         if offsets is not None:
@@ -964,17 +1117,17 @@ class SequenceEncoder:
         if image is not None:
             image_step, q, approximation = image
             payload += struct.pack("<f", image_step) + _pack_ints(q)
-        payload += _pack_ints(qv.ravel())
+        payload += _pack_ints(qv.ravel(), learned=learned, last=True)
         decoded = prediction + approximation + qv * step
         if intra and self.positions is not None:
             q = np.rint(residual / step)
             if np.abs(q).max(initial=0) <= MAX_MAGNITUDE:
                 q = q.astype(np.int64)
-                positions = (_layer_head(k, _INTRA | _POSITIONS | (_FINE if fine else 0), 0, eighths)
-                             + _pack_ints(self.positions.residuals(q).ravel()))
+                positions = (_layer_head(k, _INTRA | _POSITIONS | (_FINE if fine else 0), eighths)
+                             + _pack_ints(self.positions.residuals(q).ravel(), last=True))
                 if len(positions) < len(payload):
-                    return positions, prediction + q * step, 0.0, 0.0
-        return payload, decoded, ratio, candidates[0][0] - bits
+                    return positions, prediction + q * step, 0.0, 0.0, q
+        return payload, decoded, ratio, candidates[0][0] - bits, qv
 
 
 def _estimated_bits(values, block=4096):
@@ -1002,12 +1155,29 @@ def _group_offset(k, header):
     return k % header.key_interval if header.key_interval else k
 
 
-def _layer_head(k, flags, p, eighths):
-    """A FRAM payload's head: the layer, its flags, its predictor's coefficients per channel,
-    and (flag ``_SCALED``) its step in eighths of the header's when that is not 8."""
+def _layer_head(k, flags, eighths):
+    """A FRAM payload's head: its flags, the layer (varint), and (flag ``_SCALED``) its step in
+    eighths of the header's when that is not 8. (Before format version 17: the layer as a u32,
+    the flags, and a byte of the predictor's coefficients per channel, which the layer's
+    references and flags imply.)"""
     if eighths == 8:
-        return struct.pack("<IBB", k, flags, p)
-    return struct.pack("<IBBB", k, flags | _SCALED, p, eighths)
+        return bytes([flags]) + varint.encode([k])
+    return bytes([flags | _SCALED]) + varint.encode([k]) + bytes([eighths])
+
+
+def _frame_flags(payload, version=owv_stream.VERSION):
+    """A FRAM payload's flags (0 for one too short to hold them, which its decoding refuses)."""
+    at = 0 if version >= _COMPACT_LAYERS else 4
+    return payload[at] if len(payload) > at else 0
+
+
+def _learned_codes(learned, intra, eighths):
+    """The :class:`LearnedCodes` of a layer at ``eighths`` in ``learned`` ({eighths: codes},
+    which an intra layer empties: its group starts afresh), or None for an intra layer."""
+    if intra:
+        learned.clear()
+        return None
+    return learned.setdefault(eighths, LearnedCodes())
 
 
 class TargetOutOfReach(ValueError):
@@ -1208,11 +1378,11 @@ def decode_sequence(data, progress=None):
             if _is_intra(k, header) or model.reference in model_coded:
                 raise OwvError(f"layer {k} is model-coded where the stream needs geometry")
             model_coded[k] = model
-        elif len(payload) > 4 and payload[4] & _HANDLES:
+        elif _frame_flags(payload, version) & _HANDLES:
             if predictor is None or _is_intra(k, header):
                 raise OwvError(f"layer {k} asks for a handle prediction the stream cannot give "
                                "(an intra layer, or no HNDL chunk)")
-            if version >= _INTERPOLATED_HANDLES and payload[4] & _INTERPOLATED:
+            if version >= _INTERPOLATED_HANDLES and _frame_flags(payload, version) & _INTERPOLATED:
                 interpolated += 1
             else:
                 edited.append(_reference_indices(k, header)[0])
@@ -1222,7 +1392,7 @@ def decode_sequence(data, progress=None):
         raise OwvError(too_costly)
     R = readback_matrix_uv(uv, header.size) if uv is not None else None  # None: no layer has an image part
     positions = None
-    if version >= _PREDICTED_POSITIONS and any(kind == "FRAM" and len(payload) > 4 and payload[4] & _POSITIONS
+    if version >= _PREDICTED_POSITIONS and any(kind == "FRAM" and _frame_flags(payload, version) & _POSITIONS
                                                for kind, payload, _ in frame_chunks):
         positions = _positions_predictor(n, faces)
         if positions is None:
@@ -1231,6 +1401,7 @@ def decode_sequence(data, progress=None):
     smoother = _Smoother(faces, n, header.smoothing) if header.smoothing and header.mode == "inter" else None
     frames = np.empty((len(frame_chunks), n, 3))
     deformers = {}
+    learned = {}  # as the encoder keeps them (format version 17)
     for k, (kind, payload, _) in enumerate(frame_chunks):
         if kind == "MODL":
             model = model_coded[k]
@@ -1243,7 +1414,7 @@ def decode_sequence(data, progress=None):
         else:
             with np.errstate(over="ignore", invalid="ignore"):  # overflowing layers are refused inside
                 frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother,
-                                          version, positions)
+                                          version, positions, learned)
         if progress:
             progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
@@ -1256,16 +1427,42 @@ def _handles_payload(handles, edited, interpolated):
     used = [handles[kind] for kind, use in (("edited", edited), ("interpolated", interpolated)) if use]
     if len(used) == 2 and np.array_equal(*used):
         used = used[:1]
-    return b"".join(model_layers.pack_indices(h) for h in used)
+    return b"".join(_pack_handle_set(h) for h in used)
+
+
+def _pack_handle_set(handles):
+    """Sorted handles (h,) as their count and the length of the Rice code of the gaps between
+    them (varints), then that code (format version 17; before, :func:`model_layers.pack_indices`):
+    the elastic cow's 232 handles take 152 bytes instead of 209."""
+    gaps = (np.diff(handles, prepend=-1) - 1).astype(np.uint64)
+    coded = rice.encode(gaps, rice.best_k(gaps)[0])
+    return varint.encode([len(handles), len(coded)]) + coded
+
+
+def _read_handle_set(r, n):
+    count, length = r.varint(), r.varint()
+    if count > n:
+        raise OwvError(f"{r.what} chunk lists {count} vertices, the mesh has {n}")
+    try:
+        gaps = rice.decode(r.take(length), count)
+    except ValueError as error:
+        raise OwvError(f"{r.what} chunk: {error}") from None
+    if count and gaps.max() >= n:
+        raise OwvError(f"{r.what} chunk lists vertex indices out of range")
+    handles = np.cumsum(gaps.astype(np.int64) + 1) - 1
+    if count and handles[-1] >= n:
+        raise OwvError(f"{r.what} chunk lists vertex indices out of range")
+    return handles
 
 
 def _read_handles(payload, n, version):
     """{kind: handles} from an HNDL payload: one list for both kinds, or (format
     ``_HANDLES_BY_KIND`` on) the edited layers' and then the interpolated ones'."""
     r = Reader(payload, "handles")
-    lists = [model_layers.read_indices(r, n)]
+    read = _read_handle_set if version >= _COMPACT_LAYERS else model_layers.read_indices
+    lists = [read(r, n)]
     if version >= _HANDLES_BY_KIND and r.offset < len(payload):
-        lists.append(model_layers.read_indices(r, n))
+        lists.append(read(r, n))
     for handles in lists:
         if not 1 <= len(handles) <= MAX_HANDLES:
             raise OwvError(f"handles chunk lists {len(handles)} handles (1 … {MAX_HANDLES})")
@@ -1281,11 +1478,16 @@ def _positions_predictor(n, faces):
     return predictor if predictor.levels <= mesh_chunk.max_levels(n) else None
 
 
-def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, positions=None):
+def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, positions, learned):
     """Layer ``k`` (n, 3) from its FRAM payload in a stream of format ``version``;
-    ``positions``: the stream's :func:`_positions_predictor` (None if no layer needs it)."""
+    ``positions``: the stream's :func:`_positions_predictor` (None if no layer needs it);
+    ``learned``: the stream's {eighths: LearnedCodes} (format version 17), which the layer updates."""
     r = Reader(payload, f"layer {k}")
-    index, flags, p = r.unpack("<IBB")
+    compact = version >= _COMPACT_LAYERS
+    if compact:
+        (flags,), index, p = r.unpack("<B"), r.varint(), None
+    else:
+        index, flags, p = r.unpack("<IBB")
     if index != k:
         raise OwvError(f"layer chunk {k} says it is layer {index} (chunks out of order)")
     intra = bool(flags & _INTRA)
@@ -1303,14 +1505,16 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         raise OwvError(f"layer {k} scales its step by {eighths} eighths (1 … {MAX_STEP_EIGHTHS}, 8 unsent)")
     layer_step = header.step * eighths / 8
     refs = [] if intra else _reference_indices(k, header, model_coded)
-    if p != (0 if intra else len(refs) + 3 + smoothed):
+    codes = _learned_codes(learned, intra, eighths) if compact else None
+    if p is not None and p != (0 if intra else len(refs) + 3 + smoothed):
         raise OwvError(f"layer {k} has {p} predictor coefficients per channel")
     if smoother is not None and not intra:
         smoother.keep_only(refs)
     used = smoother if smoothed else None
     if version < _QUANTIZED_COEFFICIENTS:
         coefficients = np.frombuffer(r.take(12 * p), dtype="<f4").reshape(3, p)
-    elif p:
+    elif refs:
+        p = len(refs) + 3 + smoothed
         steps = _coefficient_steps(refs, frames, layer_step, used)
         coefficients = _unpack_ints(r, 3 * p, version).reshape(p, 3).T * steps
     else:
@@ -1320,7 +1524,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     step = layer_step * (KEY_STEP_RATIO if flags & _FINE else 1)
     if flags & _POSITIONS:
         try:
-            q = positions.positions(_unpack_ints(r, 3 * header.vertices, version).reshape(-1, 3))
+            q = positions.positions(_unpack_ints(r, 3 * header.vertices, version, last=compact).reshape(-1, 3))
         except ValueError as error:
             raise OwvError(f"layer {k}: {error}") from None
         if r.offset != len(payload):
@@ -1347,7 +1551,10 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
             raise OwvError(f"layer {k} has an invalid image quantizer step")
         q = _unpack_ints(r, lay.count, version)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
-    V += _unpack_ints(r, 3 * header.vertices, version).reshape(-1, 3) * step
+    q = _unpack_ints(r, 3 * header.vertices, version, learned=codes, last=compact)
+    if codes is not None:
+        codes.add(q)
+    V += q.reshape(-1, 3) * step
     if r.offset != len(payload):
         raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")
     if not np.isfinite(V).all():

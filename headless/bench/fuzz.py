@@ -14,7 +14,7 @@ from addon.core.model_layers import DeformModel
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError, Reader
 from addon.core.sequence import sequence_encoder
-from addon.core.sequence_codec import _HANDLES, _IMAGE, decode_sequence
+from addon.core.sequence_codec import _HANDLES, _IMAGE, _INTRA, _SCALED, decode_sequence
 
 from .shapes import icosahedron, icosphere
 
@@ -94,6 +94,14 @@ def scaled_stream():
                                                              schedule=(16, 10, 6)).data
 
 
+def learned_stream():
+    """Eight layers of the 642-vertex sphere twisted twice as fast as :func:`runs_stream`'s, at
+    its step: layers 5 and 7 send their runs of zero triples in codes learned from the layers
+    before them (integer block kind 0x22)."""
+    S, F, frames = _twisted_sphere(8, 0.1, 0.035, 0.025)
+    return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
+
+
 def positions_stream():
     """Four layers of the 642-vertex sphere, its vertices in a random order and growing a little
     each time: its MESH chunk sends the walk order as a Lehmer number (order kind 3) and its
@@ -129,11 +137,13 @@ def integer_block_kinds(data):
         if kind != "FRAM":
             continue
         r = Reader(payload, "FRAM")
-        _, flags, p = r.unpack("<IBB")
-        for present, skip in ((p, 0), (flags & _HANDLES, 0), (flags & _IMAGE, 4), (True, 0)):
+        (flags,), _ = r.unpack("<B"), r.varint()
+        r.take(1 if flags & _SCALED else 0)
+        for present, skip in ((not flags & _INTRA, 0), (flags & _HANDLES, 0), (flags & _IMAGE, 4)):
             if present:
                 r.take(skip)
                 kinds.append(r.block()[0])
+        kinds.append(r.take(1)[0])  # the vertex residual's, whose length the chunk's end implies
     return kinds
 
 
@@ -192,6 +202,7 @@ def run(args):
              ("Huffman-coded sequence", triples_stream(), decode_sequence, "SEQH", total // 2),
              ("run-coded sequence", runs_stream(), decode_sequence, "SEQH", total // 2),
              ("scaled-step sequence", scaled_stream(), decode_sequence, "SEQH", total // 5),
+             ("learned-code sequence", learned_stream(), decode_sequence, "SEQH", total // 5),
              ("predicted-position sequence", positions_stream(), decode_sequence, "SEQH", total // 2),
              ("interpolated-handle sequence", interpolated_stream(), decode_sequence, "SEQH", total // 5),
              ("wavelet-network sequence", network_stream(), decode_sequence, "SEQH", total // 10))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from addon.blender import mesh_bridge
-from addon.core.sequence_codec import DEAD_ZONE, decode_sequence
+from addon.core.sequence_codec import ERROR_BOUND, decode_sequence
 from addon.ui.properties import stored_report
 from headless.commands.sequence import load_folder
 from tests import shapes
@@ -58,7 +58,7 @@ def test_shape_keys_become_a_stream_and_keyed_frames_on_a_copy(cow, tmp_path):
     for k in range(LAYERS):  # frame start + k shows layer k, within the dead zone of the source
         shown = evaluated_positions(copy, start + k)
         np.testing.assert_allclose(shown, decoded[k], atol=1e-5)
-        assert np.abs(shown - source[k]).max() <= DEAD_ZONE * step + 1e-5
+        assert np.abs(shown - source[k]).max() <= ERROR_BOUND * step + 1e-5
     mesh = copy.data
     bpy.data.objects.remove(copy)
     bpy.data.meshes.remove(mesh)
@@ -95,7 +95,7 @@ def test_an_animated_modifier_is_sampled_frame_by_frame(scene):
     copy = bpy.data.objects[report["object"]]
     assert len(copy.modifiers) == 0 and report["layers_count"] == 5
     for k, frame in enumerate(range(1, 6)):
-        assert np.abs(evaluated_positions(copy, frame) - expected[k]).max() <= DEAD_ZONE * report["step"] + 1e-5
+        assert np.abs(evaluated_positions(copy, frame) - expected[k]).max() <= ERROR_BOUND * report["step"] + 1e-5
 
 
 def test_changing_connectivity_is_refused_and_nothing_changes(scene):

@@ -82,3 +82,8 @@ def test_blocks_whose_codes_do_not_end_in_their_last_byte_are_refused():
     assert len(huffman.decode(b"", None, 0, lengths)) == 0
     with pytest.raises(ValueError):
         huffman.decode(b"\0", None, 0, lengths)
+
+
+def test_code_lengths_pack_as_nibbles_two_a_byte():
+    assert huffman.pack_lengths([1, 15, 3]) == bytes([0x1F, 0x30])  # an odd count padded with a 0
+    np.testing.assert_array_equal(huffman.unpack_lengths(bytes([0x1F, 0x30])), [1, 15, 3, 0])

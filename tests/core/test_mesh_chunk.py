@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from addon.core import edgebreaker, mesh_chunk, permutation
+from addon.core import edgebreaker, huffman, mesh_chunk, permutation
 from addon.core.mesh_chunk import NO_POSITIONS, canonical_faces, decode_mesh, encode_mesh, encode_mesh_parts
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError
@@ -247,7 +247,8 @@ def test_a_face_continuing_a_fan_it_does_not_share_is_refused(monkeypatch, fans_
         decode_mesh(encode_mesh(F, UV), len(UV))
 
 
-def test_a_chunk_without_positions_decodes_to_the_same_faces_only_where_positions_are_optional(differences_only):
+def test_a_chunk_without_positions_decodes_to_the_same_faces_only_where_positions_are_optional(differences_only,
+                                                                                              monkeypatch):
     V, F = icosphere(2)
     UV = np.random.default_rng(3).uniform(-1, 1, (len(V), 2))
     connectivity, positions = encode_mesh_parts(F, UV, 9)
@@ -259,7 +260,88 @@ def test_a_chunk_without_positions_decodes_to_the_same_faces_only_where_position
     assert UV_bare is None
     with pytest.raises(OwvError, match="sends no vertex positions, which this stream needs"):
         decode_mesh(bare, len(V))
+    with monkeypatch.context() as patched:  # the symbols as before version 17, without their coding's kind byte
+        patched.setattr(mesh_chunk, "_pack_symbols", mesh_chunk._pack)
+        old_bare = encode_mesh_parts(F, UV, 9)[0] + NO_POSITIONS
     with pytest.raises(OwvError, match="unknown position kind 2"):
-        decode_mesh(bare, len(V), version=7, positions_optional=True)
+        decode_mesh(old_bare, len(V), version=7, positions_optional=True)
     with pytest.raises(OwvError, match="trailing bytes"):
         decode_mesh(bare + b"\0", len(V), positions_optional=True)
+
+
+def test_edgebreaker_symbols_take_the_smaller_of_lzma_and_huffman_threes():
+    for name, huffman_wins in (("decimated-knight.off", True), ("sphere.obj", False)):
+        V, F = load(data_path("meshes", name))
+        symbols, _ = edgebreaker.encode_connectivity(np.asarray(F), len(V))
+        packed = mesh_chunk._pack_symbols(symbols)
+        assert packed[0] == (mesh_chunk._SYMBOLS_HUFFMAN if huffman_wins else mesh_chunk._SYMBOLS_LZMA)
+        assert len(packed) <= 1 + len(mesh_chunk._pack(symbols))  # the knight's: 236 against 286 bytes
+        for count in (len(symbols), len(symbols) - 1):  # a last group of three, or padded
+            r = mesh_chunk.Reader(mesh_chunk._pack_symbols(symbols[:count]), "mesh")
+            np.testing.assert_array_equal(mesh_chunk._unpack_symbols(r, count, mesh_chunk.VERSION), symbols[:count])
+            assert r.offset == len(r.data)
+
+
+def _huffman_symbols(groups, lengths):
+    table = np.zeros(126, dtype=np.int64)
+    table[:len(lengths)] = lengths
+    _, codes = huffman.encode(np.asarray(groups), table)
+    return bytes([mesh_chunk._SYMBOLS_HUFFMAN]) + huffman.pack_lengths(table) + len(codes).to_bytes(4, "little") + codes
+
+
+@pytest.mark.parametrize("payload, count, message", [
+    (bytes([7]), 3, "unknown Edgebreaker symbol coding 7"),
+    (_huffman_symbols([0, 1], [1, 1]), 4, "pads its Edgebreaker symbols"),  # group 1 ends in symbol 1
+    (_huffman_symbols([0, 124], [1] + [0] * 123 + [1]) [:-1], 6, "too short|cannot hold"),
+    (_huffman_symbols([0], [1] + [0] * 124 + [1]), 3, "past 124"),
+])
+def test_hostile_edgebreaker_symbols_are_refused(payload, count, message):
+    with pytest.raises(OwvError, match=message):
+        mesh_chunk._unpack_symbols(mesh_chunk.Reader(payload, "mesh"), count, mesh_chunk.VERSION)
+
+
+def _sphere_walk():
+    V, F = load(data_path("meshes", "sphere.obj"))  # its file order follows the surface
+    symbols, order = edgebreaker.encode_connectivity(np.asarray(F), len(V))
+    return V, np.asarray(F), symbols, order, edgebreaker.decode_connectivity(symbols, len(V))
+
+
+def test_a_walk_order_that_follows_the_surface_goes_as_neighbour_choices():
+    V, F, symbols, order, walked = _sphere_walk()
+    payload = encode_mesh(F, np.zeros((len(V), 2)))
+    assert payload[9] == mesh_chunk._NEIGHBOUR_WALK
+    np.testing.assert_array_equal(canonical_faces(decode_mesh(payload, len(V))[0]), canonical_faces(F))
+    packed = mesh_chunk._pack_neighbour_order(order, walked)
+    assert len(packed) < 0.9 * len(mesh_chunk._walk(order))
+    for o in (order, np.random.default_rng(4).permutation(len(V))):  # any order round trips, escapes and all
+        r = mesh_chunk.Reader(mesh_chunk._pack_neighbour_order(o, walked), "mesh")
+        np.testing.assert_array_equal(mesh_chunk._neighbour_order(*mesh_chunk._unpack_neighbour_order(r, len(V)),
+                                                                  walked), o)
+        assert r.offset == len(r.data)
+
+
+def _neighbour_chunk(V, F, symbols, choices, steps):
+    lengths = np.zeros(mesh_chunk._NEIGHBOUR_CHOICES + 2, dtype=np.int64)
+    lengths[:-1] = huffman.code_lengths(np.bincount(choices, minlength=mesh_chunk._NEIGHBOUR_CHOICES + 1) + 1)
+    _, codes = huffman.encode(choices, lengths)
+    part = huffman.pack_lengths(lengths) + len(codes).to_bytes(4, "little") + codes + mesh_chunk._pack(steps)
+    head = len(V).to_bytes(4, "little") + len(F).to_bytes(4, "little") + bytes([9, mesh_chunk._NEIGHBOUR_WALK])
+    return head + part + mesh_chunk._pack_symbols(symbols) + NO_POSITIONS
+
+
+@pytest.mark.parametrize("forge, message", [
+    (lambda c, s: (np.full_like(c, 15), s[:0]), "chooses a neighbour a vertex does not have"),  # vertex 0 has none
+    (lambda c, s: (np.full_like(c, mesh_chunk._NEIGHBOUR_CHOICES), np.zeros(len(c), dtype=np.int64)),
+     "not a permutation"),  # every index the one before's
+])
+def test_hostile_neighbour_orders_are_refused(forge, message):
+    V, F, symbols, order, walked = _sphere_walk()
+    r = mesh_chunk.Reader(mesh_chunk._pack_neighbour_order(order, walked), "mesh")
+    choices, steps = forge(*mesh_chunk._unpack_neighbour_order(r, len(V)))
+    good = _neighbour_chunk(V, F, symbols, *mesh_chunk._unpack_neighbour_order(
+        mesh_chunk.Reader(mesh_chunk._pack_neighbour_order(order, walked), "mesh"), len(V)))
+    assert decode_mesh(good, len(V), positions_optional=True)[1] is None  # the hand-built chunk decodes unforged
+    with pytest.raises(OwvError, match=message):
+        decode_mesh(_neighbour_chunk(V, F, symbols, choices, steps), len(V), positions_optional=True)
+    with pytest.raises(OwvError, match="unknown vertex order kind 4"):
+        decode_mesh(good, len(V), version=16, positions_optional=True)

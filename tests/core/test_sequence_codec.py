@@ -138,12 +138,12 @@ def test_decoder_reproduces_the_encoders_layers_exactly(sphere, encoder):
 
 @pytest.mark.parametrize("mode", sc.MODES)
 @pytest.mark.parametrize("step", [1e-2, 1e-4])
-def test_every_coordinate_is_within_the_dead_zone(sphere, encoder, mode, step):
+def test_every_coordinate_is_within_the_error_bound(sphere, encoder, mode, step):
     """The per-vertex residual layer quantizes what is left, whatever the prediction and image did."""
     frames = wobble(sphere[0])
     decoded = sc.decode_sequence(encoder.encode(frames, step, mode=mode).data).frames
     error = np.abs(decoded - frames)
-    assert error.max() <= sc.DEAD_ZONE * step * (1 + 1e-6)
+    assert error.max() <= sc.ERROR_BOUND * step * (1 + 1e-6)
     assert error.max() > 0.4 * step  # the bound is tight, not vacuous
 
 
@@ -165,7 +165,7 @@ def test_intra_layers_send_predicted_positions_when_smaller(knight, mode):
     step = 1e-3 * bbox_diagonal(V)
     encoded = sequence_encoder(V, F, S, len(V), size=33).encode(frames, step, mode=mode)
     intra = [k for k, info in enumerate(encoded.layers) if info.intra]
-    flags = [payload[4] for kind, payload, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
+    flags = [sc._frame_flags(payload) for kind, payload, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
     assert all(flags[k] & sc._POSITIONS for k in intra) and len(intra) == (1 if mode == "inter" else 5)
     decoded = sc.decode_sequence(encoded.data).frames
     np.testing.assert_array_equal(decoded, encoded.decoded)
@@ -179,7 +179,7 @@ def test_a_mesh_with_too_many_levels_codes_its_intra_layers_as_before(knight, mo
     data = (Path(__file__).parent / "streams" / f"knight_33_v{owv_stream.VERSION}.owv").read_bytes()
     monkeypatch.setattr(mesh_chunk, "max_levels", lambda n: 3)  # the knight has more
     encoded = sequence_encoder(V, F, S, len(V), size=33).encode(frames, 1e-3 * bbox_diagonal(V))
-    assert [p[4] for k, p, _ in owv_stream.read_chunks(encoded.data) if k == "FRAM"][0] == 9
+    assert [sc._frame_flags(p) for k, p, _ in owv_stream.read_chunks(encoded.data) if k == "FRAM"][0] == 9
     with pytest.raises(OwvError, match="more than 3 breadth-first levels"):
         sc.decode_sequence(data)
 
@@ -304,15 +304,15 @@ def test_a_step_schedule_scales_each_layer_and_decodes_as_encoded(sphere, encode
     the dead zone of its own layer's step, and the decoder reproduces the encoder's layers."""
     frames, step = wobble(sphere[0], layers=6), 3e-4
     encoded = encoder.encode(frames, step, schedule=(16, 10, 6))
-    heads = [body[4:7] for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
-    assert all(flags & 128 for flags, _, _ in heads) and [eighths for *_, eighths in heads] == [16, 10, 6, 10, 6, 10]
+    heads = [(body[0], body[2]) for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
+    assert all(flags & 128 for flags, _ in heads) and [eighths for _, eighths in heads] == [16, 10, 6, 10, 6, 10]
     assert encoded.schedule == (16, 10, 6)
     np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
     worst = np.abs(encoded.decoded - frames).max(axis=(1, 2))[1:] / (step * np.array([10, 6, 10, 6, 10]) / 8)
-    assert np.all(worst <= sc.DEAD_ZONE + 1e-9) and worst.max() > 0.4
+    assert np.all(worst <= sc.ERROR_BOUND + 1e-9) and worst.max() > 0.4
     plain = encoder.encode(frames, step)
     assert plain.data == encoder.encode(frames, step, schedule=(8, 8, 8)).data
-    assert not any(body[4] & 128 for kind, body, _ in owv_stream.read_chunks(plain.data) if kind == "FRAM")
+    assert not any(body[0] & 128 for kind, body, _ in owv_stream.read_chunks(plain.data) if kind == "FRAM")
     for schedule in ((8, 8), (8, 0, 8), (8, 8, 65)):
         with pytest.raises(ValueError, match="step schedule"):
             encoder.encode(frames, step, schedule=schedule)
@@ -323,7 +323,7 @@ def test_a_layer_step_out_of_range_is_refused(sphere, encoder, eighths):
     encoded = encoder.encode(wobble(sphere[0], layers=3), 3e-4, schedule=(16, 10, 6))
 
     def forge(kind, body):
-        return kind, body[:6] + bytes([eighths]) + body[7:] if kind == "FRAM" and body[0] == 2 else body
+        return kind, body[:2] + bytes([eighths]) + body[3:] if kind == "FRAM" and body[1] == 2 else body
 
     with pytest.raises(OwvError, match=f"layer 2 scales its step by {eighths} eighths"):
         sc.decode_sequence(_rebuilt(encoded.data, forge))
@@ -652,6 +652,115 @@ def test_hostile_run_blocks_are_refused(kept, runs, triples, count, message, ver
         sc._unpack_ints(sc.Reader(_runs_block(kept, runs, triples, version), "test"), count, version)
 
 
+def _learned_from(*layers):
+    codes = sc.LearnedCodes()
+    for values in layers:
+        codes.add(values)
+    return codes
+
+
+def test_learned_codes_count_runs_and_nonzero_triples():
+    values = np.r_[[0, 0, 0] * 2, [1, 0, 0], [0, 0, 0] * 30, [0, -1, 5], [0, 0, 0]]
+    codes = _learned_from(values)
+    assert codes.runs[2] == 1 and codes.runs[sc.LEARNED_RUN_CAP] == 1 and codes.runs.sum() == 2  # 30: an escape
+    assert codes.triples[2 * 9 + 1 * 3 + 1] == 1 and codes.triples[sc._ESCAPE] == 1 and codes.triples.sum() == 2
+    run_lengths, triple_lengths = codes.lengths()
+    assert (run_lengths > 0).all() and (triple_lengths > 0).all()  # every symbol keeps a code
+    assert triple_lengths[sc._ESCAPE] < triple_lengths[0]
+
+
+@pytest.mark.parametrize("values", [
+    sparse_triples(3000, 0.15, 12),
+    np.r_[np.zeros(300, dtype=np.int64), [0, 7, 0], np.zeros(600, dtype=np.int64), [-1, 0, 0]],  # a run escape
+    np.zeros(900, dtype=np.int64),  # nothing to send
+])
+def test_runs_in_learned_codes_round_trip(values):
+    codes = _learned_from(sparse_triples(3000, 0.15, 13), sparse_triples(3000, 0.15, 14))
+    block = sc._block(sc._LEARNED_RUNS, sc._pack_learned(values, codes))
+    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values), learned=codes), values)
+    with pytest.raises(OwvError, match="unknown kind 34"):  # where no codes were learned
+        sc._unpack_ints(sc.Reader(block, "test"), len(values))
+
+
+def clustered_triples(count, seed):
+    """``count`` nonzero triples (3m,) of a few patterns, most within 2 of the one before and
+    some far from it, as real vertex residuals are (runs neither geometric nor rare)."""
+    rng = np.random.default_rng(seed)
+    runs = rng.choice([0, 1, 2, 9, 30], count, p=[0.45, 0.2, 0.1, 0.15, 0.1])
+    patterns = np.array([[1, 0, 0], [0, -1, 0], [0, 0, 1], [-1, 0, 0], [1, 1, 0], [0, 1, -1], [2, 0, 0]])
+    t = np.zeros((int(runs.sum()) + count, 3), dtype=np.int64)
+    t[np.cumsum(runs + 1) - 1] = patterns[rng.choice(len(patterns), count, p=[0.3, 0.25, 0.2, 0.1, 0.07, 0.05, 0.03])]
+    return t.ravel()
+
+
+def test_learned_codes_beat_a_block_with_its_own_tables_once_they_have_seen_a_layer():
+    values = clustered_triples(500, 1)
+    block = sc._pack_ints(values, learned=_learned_from(clustered_triples(500, 2)))
+    assert block[0] == sc._LEARNED_RUNS and len(block) < 0.8 * len(sc._pack_ints(values))  # 340 against 452 bytes
+    assert sc._pack_ints(values, learned=sc.LearnedCodes())[0] != sc._LEARNED_RUNS  # nothing learned yet
+
+
+def _learned_block(kept, triple_symbols, runs, escaped_triples=(), escaped_runs=(), codes=None):
+    codes = codes or sc.LearnedCodes()
+    run_lengths, triple_lengths = codes.lengths()
+    _, triple_codes = huffman.encode(np.asarray(triple_symbols, dtype=np.int64), triple_lengths)
+    _, run_codes = huffman.encode(np.minimum(np.asarray(runs, dtype=np.int64), sc.LEARNED_RUN_CAP), run_lengths)
+    body = (varint.encode([kept]) + sc._pack_ints(np.asarray(escaped_triples, dtype=np.int64), sc.PLAIN_KINDS)
+            + sc._pack_ints(np.asarray(escaped_runs, dtype=np.int64), sc.PLAIN_KINDS)
+            + varint.encode([len(triple_codes)]) + triple_codes + run_codes)
+    return sc._block(sc._LEARNED_RUNS, body), codes
+
+
+@pytest.mark.parametrize("kept, symbols, runs, escaped_triples, escaped_runs, count, message", [
+    (1, [14], [3], (), (), 9, "run past its 3 triples"),  # a triple after 3 zero ones is the fourth
+    (1, [14], [sc.LEARNED_RUN_CAP], (), [-2], 300, "negative run"),
+    (1, [13], [0], (), (), 9, "zero triple"),  # 13: (0, 0, 0), which a run would have taken
+    (1, [sc._ESCAPE], [0], [5, 0, 0, 1, 0, 0], (), 9, "after a learned block's escapes|hold"),
+    (4, [14], [0], (), (), 9, "4 runs for 3 triples"),
+    (1, [14], [0], (), (), 10, "learned block of runs for 10 values"),
+])
+def test_hostile_learned_blocks_are_refused(kept, symbols, runs, escaped_triples, escaped_runs, count, message):
+    block, codes = _learned_block(kept, symbols, runs, escaped_triples, escaped_runs)
+    with pytest.raises(OwvError, match=message):
+        sc._unpack_ints(sc.Reader(block, "test"), count, learned=codes)
+
+
+def test_a_learned_block_decoded_with_other_counts_is_refused_or_differs_but_never_crashes():
+    values = sparse_triples(3000, 0.15, 17)
+    block = sc._block(sc._LEARNED_RUNS, sc._pack_learned(values, _learned_from(sparse_triples(3000, 0.3, 18))))
+    try:
+        other = sc._unpack_ints(sc.Reader(block, "test"), len(values), learned=_learned_from(values))
+    except OwvError:
+        return
+    assert not np.array_equal(other, values)
+
+
+def test_a_sparse_layer_drops_triples_worth_less_than_the_triple_gain():
+    x = np.zeros((10, 3))
+    x[0] = [0.7, 0.0, 0.0]  # coded: gains 0.49 − 0.09 = 0.4 step² < TRIPLE_GAIN
+    x[1] = [0.7, 0.7, 0.0]  # gains 0.8
+    x[2] = [0.0, -1.6, 0.0]  # rounds to −1 past the dead zone, gains 2.56 − 0.36
+    np.testing.assert_array_equal(sc._vertex_ints(x)[:3], [[0, 0, 0], [1, 1, 0], [0, -1, 0]])
+    dense = np.tile(x[:2], (5, 1))  # half the triples nonzero: not sparse, every coordinate dead-zoned alone
+    np.testing.assert_array_equal(sc._vertex_ints(dense)[:2], [[1, 0, 0], [1, 1, 0]])
+    rng = np.random.default_rng(19)
+    y = rng.laplace(0, 0.3, (3000, 3))
+    q = sc._vertex_ints(y)
+    assert np.count_nonzero(q.any(axis=1)) < sc.SPARSE_SHARE * len(q)
+    assert np.abs(y - q).max() <= sc.ERROR_BOUND and np.abs(y - q).max() > sc.DEAD_ZONE  # the bound is tight
+
+
+def test_learned_codes_restart_at_each_intra_layer(sphere, encoder):
+    frames = wobble(sphere[0], layers=8)
+    grouped = encoder.encode(frames, 3e-4, key_interval=4)
+    np.testing.assert_array_equal(sc.decode_sequence(grouped.data).frames, grouped.decoded)
+    learned = {}
+    codes = sc._learned_codes(learned, False, 8)
+    codes.add(sparse_triples(30, 0.5, 20))
+    assert sc._learned_codes(learned, False, 8) is codes and sc._learned_codes(learned, False, 10) is not codes
+    assert sc._learned_codes(learned, True, 8) is None and not learned  # an intra layer: the group starts afresh
+
+
 def bent_caps(V, F):
     """Five layers of a sphere whose caps the handle deformer bends sideways (units: 5), and
     the models that code layers 1–3: (frames, models)."""
@@ -903,7 +1012,7 @@ def test_bending_poses_are_predicted_from_handles(bending, encoder, monkeypatch)
     assert with_handles.handle_bytes > 0 and linear_only.handle_bytes == 0
     decoded = sc.decode_sequence(with_handles.data).frames
     np.testing.assert_array_equal(decoded, with_handles.decoded)
-    assert np.abs(decoded - bending).max() <= sc.DEAD_ZONE * step + 1e-12
+    assert np.abs(decoded - bending).max() <= sc.ERROR_BOUND * step + 1e-12
     for layer in with_handles.layers:  # every prefix ending at a layer still decodes
         assert len(sc.decode_sequence(with_handles.data[:layer.end]).frames) == layer.index + 1
 
@@ -957,13 +1066,13 @@ def test_forged_handle_streams_are_refused(bending, encoder, monkeypatch):
     assert sc.decode_sequence(_rebuilt(data, lambda kind, body: (kind, body))).frames.shape == bending.shape
     with pytest.raises(OwvError, match="no HNDL chunk"):
         sc.decode_sequence(_rebuilt(data, lambda kind, body: None if kind == "HNDL" else (kind, body)))
-    outside = model_layers.pack_indices([0, 5, len(bending[0])])
+    outside = sc._pack_handle_set(np.array([0, 5, len(bending[0])]))
     with pytest.raises(OwvError, match="out of range"):
         sc.decode_sequence(_rebuilt(data, lambda kind, body: (kind, outside if kind == "HNDL" else body)))
 
     def fine_inter_layer(kind, body):
-        if kind == "FRAM" and body[:4] == (1).to_bytes(4, "little"):
-            return kind, body[:4] + bytes([body[4] | 8]) + body[5:]
+        if kind == "FRAM" and body[1] == 1:
+            return kind, bytes([body[0] | 8]) + body[1:]
         return kind, body
     with pytest.raises(OwvError, match="flags"):
         sc.decode_sequence(_rebuilt(data, fine_inter_layer))
@@ -1010,13 +1119,13 @@ def _frame_payloads(data):
 
 
 def _flags(data):
-    return [payload[4] for payload in _frame_payloads(data)]
+    return [sc._frame_flags(payload) for payload in _frame_payloads(data)]
 
 
 def test_a_smoothed_layer_in_a_stream_without_smoothing_is_refused(sphere, encoder):
     data = encoder.encode(wobble(sphere[0], layers=4), 1e-3, smoothing=0).data
-    flagged = _rebuilt(data, lambda kind, body: (kind, body[:4] + bytes([body[4] | sc._SMOOTHED]) + body[5:])
-                       if kind == "FRAM" and body[4] == 0 else (kind, body))
+    flagged = _rebuilt(data, lambda kind, body: (kind, bytes([body[0] | sc._SMOOTHED]) + body[1:])
+                       if kind == "FRAM" and body[0] == 0 else (kind, body))
     with pytest.raises(OwvError, match="flags"):
         sc.decode_sequence(flagged)
     with pytest.raises(ValueError, match="smoothing must be between 0 and 64"):
@@ -1055,18 +1164,19 @@ def test_each_groups_editor_is_factorized_once_ahead_of_its_trials(bending, enco
 
 
 def test_a_stream_with_both_kinds_of_handle_layers_lists_each_kinds_handles(bending, encoder):
-    from addon.core import model_layers
-
     encoded = encoder.encode(bending, 1e-3)
     assert {layer.interpolated for layer in encoded.layers if layer.handle_predicted} == {False, True}
     handles = sc.handle_sets(bending, sc.HANDLE_FRACTION)
-    edited = model_layers.pack_indices(handles["edited"])
+    edited = sc._pack_handle_set(handles["edited"])
     hndl = next(body for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "HNDL")
-    assert hndl == edited + model_layers.pack_indices(handles["interpolated"])
+    assert hndl == edited + sc._pack_handle_set(handles["interpolated"])
     np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
-    for forged, reason in ((hndl + b"\0", "has 1 trailing bytes"), (edited + b"\0" * 5, "too short"),
-                           (edited + model_layers.pack_indices([]), "lists 0 handles"),
-                           (edited + model_layers.pack_indices([0, 5, len(bending[0])]), "out of range")):
+    n = len(bending[0])
+    for forged, reason in ((hndl + b"\0", "has 1 trailing bytes"), (edited + b"\5" * 2, "too short"),
+                           (edited + sc._pack_handle_set(np.array([], dtype=np.int64)), "lists 0 handles"),
+                           (edited + sc._pack_handle_set(np.array([0, 5, n])), "out of range"),
+                           (edited + varint.encode([n + 1, 0]), f"lists {n + 1} vertices"),
+                           (edited + sc._pack_handle_set(np.array([2 ** 40])), "out of range")):
         with pytest.raises(OwvError, match=reason):
             sc.decode_sequence(_rebuilt(encoded.data, lambda kind, body: (kind, forged if kind == "HNDL" else body)))
 
@@ -1094,7 +1204,7 @@ def test_an_elastic_motion_interpolates_its_handle_offsets(sphere, encoder, monk
     encoded = encoder.encode(frames, 3e-4, handle_fraction=0.1)
     interpolated = [layer.index for layer in encoded.layers if layer.interpolated]
     assert interpolated and all(encoded.layers[k].handle_predicted for k in interpolated)
-    flags = [body[4] for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
+    flags = [body[0] for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "FRAM"]
     assert all(flags[k] & 64 and flags[k] & 4 for k in interpolated)
     monkeypatch.setattr(sc, "HANDLE_KINDS", ("edited",))
     assert len(encoded.data) < len(encoder.encode(frames, 3e-4, handle_fraction=0.1).data)
@@ -1103,7 +1213,7 @@ def test_an_elastic_motion_interpolates_its_handle_offsets(sphere, encoder, monk
     assert sum(layer.interpolated for layer in interpolated_only.layers) >= len(interpolated)
     monkeypatch.setattr(sc, "LaplacianEditor", lambda *args: pytest.fail("an interpolated layer factorized"))
     np.testing.assert_array_equal(sc.decode_sequence(interpolated_only.data).frames, interpolated_only.decoded)
-    assert np.abs(interpolated_only.decoded - frames).max() <= sc.DEAD_ZONE * 3e-4 + 1e-12
+    assert np.abs(interpolated_only.decoded - frames).max() <= sc.ERROR_BOUND * 3e-4 + 1e-12
 
 
 def test_forged_interpolated_layers_are_refused(sphere, encoder, monkeypatch):
@@ -1111,11 +1221,11 @@ def test_forged_interpolated_layers_are_refused(sphere, encoder, monkeypatch):
 
     frames = wobble(sphere[0], layers=5)
     data = encoder.encode(frames, 3e-4, handle_fraction=0.1).data
-    k = next(k for k, (kind, body, _) in enumerate(owv_stream.read_chunks(data)[3:]) if body[4] & 64)
+    k = next(k for k, (kind, body, _) in enumerate(owv_stream.read_chunks(data)[3:]) if body[0] & 64)
 
     def without_handles_flag(kind, body):
-        if kind == "FRAM" and body[:4] == k.to_bytes(4, "little"):
-            return kind, body[:4] + bytes([body[4] & ~4]) + body[5:]
+        if kind == "FRAM" and body[1] == k:
+            return kind, bytes([body[0] & ~4]) + body[1:]
         return kind, body
     with pytest.raises(OwvError, match="flags"):  # 64 goes only with 4
         sc.decode_sequence(_rebuilt(data, without_handles_flag))
@@ -1123,3 +1233,15 @@ def test_forged_interpolated_layers_are_refused(sphere, encoder, monkeypatch):
     with pytest.raises(OwvError, match="passes the limits"):
         sc.decode_sequence(data)
     assert not any(layer.interpolated for layer in encoder.encode(frames, 3e-4, handle_fraction=0.1).layers)
+
+
+def test_rate_control_finds_the_handles_once_per_share(sphere, encoder, monkeypatch):
+    calls = []
+    real = sc.handle_sets
+    monkeypatch.setattr(sc, "handle_sets", lambda frames, fraction: calls.append(fraction) or real(frames, fraction))
+    frames = wobble(sphere[0])
+    first = compress_sequence(encoder, frames, psnr=60.0)[0]
+    assert sorted(calls) == sorted(set(calls))  # every try at a share after its first reuses its handles
+    assert compress_sequence(encoder, frames, psnr=60.0)[0].data == first.data and len(calls) == len(set(calls))
+    encoder.encode(frames[::-1].copy(), 3e-4)  # other frames: found afresh
+    assert len(calls) == len(set(calls)) + 1

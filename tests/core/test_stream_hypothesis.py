@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 
 STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH"),
            "handles": (fuzz.bending_stream, "SEQH"), "triples": (fuzz.triples_stream, "SEQH"),
-           "runs": (fuzz.runs_stream, "SEQH"),
+           "runs": (fuzz.runs_stream, "SEQH"), "learned": (fuzz.learned_stream, "SEQH"),
            "network": (fuzz.network_stream, "SEQH"), "positions": (fuzz.positions_stream, "SEQH"),
            "interpolated": (fuzz.interpolated_stream, "SEQH")}
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
@@ -104,6 +104,12 @@ def test_sequences_with_blocks_of_runs_are_refused_or_decoded(candidate):
     _check_sequence(candidate)
 
 
+@settings(FUZZ, max_examples=150)  # eight layers a decode: fewer cases
+@given(mutated("learned"))
+def test_sequences_with_blocks_in_learned_codes_are_refused_or_decoded(candidate):
+    _check_sequence(candidate)
+
+
 @FUZZ
 @given(mutated("positions"))
 def test_sequences_with_predicted_positions_and_a_lehmer_order_are_refused_or_decoded(candidate):
@@ -126,15 +132,17 @@ def test_the_unmutated_streams_decode():
     assert compress.decode(stream("mesh")).header.size == 65
     assert len(decode_sequence(stream("sequence")).frames) == 6
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("handles"))][:3] == ["SEQH", "MESH", "HNDL"]
-    assert fuzz.integer_block_kinds(stream("triples")).count(sequence_codec._TRIPLES) >= 2
+    assert fuzz.integer_block_kinds(stream("triples")).count(sequence_codec._TRIPLES) >= 1
     assert len(decode_sequence(stream("triples")).frames) == 4
     assert fuzz.integer_block_kinds(stream("runs")).count(sequence_codec._RUNS) >= 2
     assert len(decode_sequence(stream("runs")).frames) == 4
+    assert fuzz.integer_block_kinds(stream("learned")).count(sequence_codec._LEARNED_RUNS) >= 2
+    assert len(decode_sequence(stream("learned")).frames) == 8
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("network"))].count("MODL") == 3
     assert len(decode_sequence(stream("network")).frames) == 4
     chunks = owv_stream.read_chunks(stream("positions"))
-    assert chunks[1][1][9] == 3 and chunks[2][1][4] & sequence_codec._POSITIONS  # Lehmer order, predicted positions
+    assert chunks[1][1][9] == 3 and chunks[2][1][0] & sequence_codec._POSITIONS  # Lehmer order, predicted positions
     assert len(decode_sequence(stream("positions")).frames) == 4
-    flags = [body[4] for kind, body, _ in owv_stream.read_chunks(stream("interpolated")) if kind == "FRAM"]
+    flags = [body[0] for kind, body, _ in owv_stream.read_chunks(stream("interpolated")) if kind == "FRAM"]
     assert flags[1] & sequence_codec._HANDLES and all(f & sequence_codec._INTERPOLATED for f in flags[2:])
     assert len(decode_sequence(stream("interpolated")).frames) == 5

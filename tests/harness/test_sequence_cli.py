@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from addon.core.mesh_chunk import canonical_faces
-from addon.core.sequence_codec import DEAD_ZONE
+from addon.core.sequence_codec import ERROR_BOUND
 from tests.harness.test_cli import harness
 from tests.meshdata import read_obj_arrays
 
@@ -46,7 +46,7 @@ def test_decode_writes_every_layer_in_input_order(cow_stream, tmp_path):
     assert result.returncode == 0, result.stderr
     frames = [read_obj_arrays(str(tmp_path / "out" / f"frame_{k:04d}.obj")) for k in range(9)]
     V = np.stack([v for v, _ in frames])
-    assert np.abs(V - source).max() <= DEAD_ZONE * report["step"] + 1e-6
+    assert np.abs(V - source).max() <= ERROR_BOUND * report["step"] + 1e-6
     first_faces = read_obj_arrays(str(cow_stream[3] / "frames" / "1.obj"))[1]
     assert all(np.array_equal(canonical_faces(f), canonical_faces(first_faces)) for _, f in frames)
 
@@ -77,7 +77,7 @@ def test_gltf_export_plays_back_every_layer(cow_stream, tmp_path):
     for k in (0, 4, 8):  # glTF may reorder vertices: compare as point sets
         shown = _frame_positions(obj, start + k)
         gap = cKDTree(source[k]).query(shown)[0].max()
-        assert gap <= DEAD_ZONE * report["step"] * np.sqrt(3) + 1e-4 * d, k
+        assert gap <= ERROR_BOUND * report["step"] * np.sqrt(3) + 1e-4 * d, k
 
 
 def test_alembic_export_plays_back_every_layer(cow_stream, tmp_path):
@@ -93,7 +93,7 @@ def test_alembic_export_plays_back_every_layer(cow_stream, tmp_path):
     (obj,) = [o for o in bpy.context.scene.objects if o.type == "MESH"]
     for k in (0, 4, 8):
         shown = _frame_positions(obj, 1 + k)
-        assert np.abs(shown - source[k]).max() <= DEAD_ZONE * report["step"] + 1e-4, k
+        assert np.abs(shown - source[k]).max() <= ERROR_BOUND * report["step"] + 1e-4, k
 
 
 def test_export_blend_and_bad_requests(cow_stream, tmp_path):
