@@ -1203,7 +1203,9 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
     found and within a factor of 1.5 of it (5-10 more tries). Streams are compared at the target,
     not at one step: at a given step more handles also raise the psnr (cactus at 1.3e-4:
     84.1 dB with 1 %, 86.8 dB with 8 %). Then, at the share kept, each of ``step_schedules``
-    after the first in turn, the same way.
+    after the first, every one from the step that share's search found, and the best is kept
+    (elastic cow at Draco 8-bit's psnr: (16, 10, 6) lost from the step (16, 8, 8) found, 30,981
+    bytes, and won from its own start, 30,716).
     """
     frames = np.asarray(frames, dtype=np.float64)
     T, n = frames.shape[:2]
@@ -1249,23 +1251,30 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
         what = f"{psnr} dB" if psnr is not None else f"{bpvf} bpvf"
         raise TargetOutOfReach(f"{what} is out of reach for this sequence") from None
 
-    def climb(setting, values):
-        """Try ``values`` of one setting in turn, each from the step the last kept one found, while they win."""
+    def climb(setting, values, ladder):
+        """Try ``values`` of one setting in turn and keep the best: on a ``ladder``, each from the
+        step the last kept one found, while they win; otherwise each from the step the setting
+        started at (the searches land apart by rate control's scatter, so a value that lost from
+        another value's step may still win from its own)."""
         nonlocal best, step
+        start = step
         for value in values:
             trial_setting = dict(chosen, **{setting: value})
             try:
-                trial, trial_step = _search_step(lambda s: attempt(s, **trial_setting), step, 1.5, iterations,
-                                                 psnr is not None)
+                trial, trial_step = _search_step(lambda s: attempt(s, **trial_setting), step if ladder else start,
+                                                 1.5, iterations, psnr is not None)
             except TargetOutOfReach:
+                if ladder:
+                    return
+                continue
+            if better(trial, best):
+                best, step = trial, trial_step
+                chosen[setting] = value
+            elif ladder:
                 return
-            if not better(trial, best):
-                return
-            best, step = trial, trial_step
-            chosen[setting] = value
 
-    climb("fraction", fractions[1:])
-    climb("schedule", schedules[1:])
+    climb("fraction", fractions[1:], ladder=True)
+    climb("schedule", schedules[1:], ladder=False)
     return best
 
 

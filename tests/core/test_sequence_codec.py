@@ -1245,3 +1245,20 @@ def test_rate_control_finds_the_handles_once_per_share(sphere, encoder, monkeypa
     assert compress_sequence(encoder, frames, psnr=60.0)[0].data == first.data and len(calls) == len(set(calls))
     encoder.encode(frames[::-1].copy(), 3e-4)  # other frames: found afresh
     assert len(calls) == len(set(calls)) + 1
+
+
+def test_rate_control_tries_every_schedule_from_the_same_start(sphere, encoder, monkeypatch):
+    frames, tried, starts = wobble(sphere[0]), [], {}
+    real = encoder.encode
+
+    def encode(frames, step, schedule=sc.STEP_SCHEDULES[0], **options):
+        tried.append(schedule)
+        starts.setdefault(schedule, step)
+        return real(frames, step, schedule=schedule, **options)
+
+    monkeypatch.setattr(encoder, "encode", encode)
+    # (64, 64, 64) is the plain schedule at 8 × the step: never better, yet (16, 10, 6) is still tried
+    sc.encode_for_target(encoder, frames, psnr=60.0, handle_fractions=(0.01,),
+                         step_schedules=((8, 8, 8), (64, 64, 64), (16, 10, 6)))
+    assert {(64, 64, 64), (16, 10, 6)} <= set(tried)
+    assert starts[64, 64, 64] == starts[16, 10, 6]  # both from the step the plain schedule's search found
