@@ -257,8 +257,8 @@ def _pack_neighbour_order(order, walked):
     ``2s`` is the input index one past the ``s``-th one's, ``2s + 1`` one before it; where none
     fits, an escape and the difference to the index of the vertex walked just before. Layout: 9
     bytes of 4-bit code lengths, the choices' canonical Huffman codes (u32 length, then the
-    codes), the escapes' differences (:func:`_pack`). A file order that follows the surface
-    mostly steps to a neighbour's neighbour (the elastic cow's: 1,936 against 2,066 bytes as
+    codes), the escapes' differences (:func:`_pack`). In a file order that follows the surface
+    most indices are one off a neighbour's (the elastic cow's: 1,964 bytes against 2,066 as
     differences)."""
     vertex, neighbour, _ = _earlier_neighbours(len(order), walked)
     slot = np.arange(len(vertex)) - np.searchsorted(vertex, vertex)
