@@ -3,7 +3,8 @@
 1. The target's sphere map is turned onto the source's by the rotation that best aligns the
    feature pairs (Procrustes); the wavelet network then learns what is left of the warp, so
    each source vertex gets a warped sphere position ``W`` where its features land on the
-   target's.
+   target's. A network whose warp would fold the source's triangles over on the sphere is
+   refused (it has placed a unit where no feature holds it); fewer units are kept instead.
 2. Every source vertex takes the target surface point at ``W`` through the target's geometry
    image: ``P = R(W) @ (B_target @ V_target)``.
 3. Laplacian editing keeps the source's details: ``Σ A_i ‖(M⁻¹Lx)_i − R_i δ_i‖² +
@@ -21,6 +22,18 @@ from .wavelet_network import fit_network
 
 DEFAULT_SURFACE_WEIGHT = 1.0
 IMAGE_SIZE = 257
+
+
+def folded_triangles(S, F):
+    """Triangles (m, 3) of positions ``S`` (n, 3) on the unit sphere that face inward (or are flat)."""
+    a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
+    return int(np.count_nonzero(np.einsum("ij,ij->i", np.cross(b - a, c - a), a + b + c) <= 0))
+
+
+def _warped(S, network):
+    """Sphere positions (n, 3) moved by the network's warp and put back on the sphere."""
+    W = S + network(S)
+    return W / np.linalg.norm(W, axis=1, keepdims=True)
 
 
 def _procrustes_rotation(A, B):
@@ -56,9 +69,10 @@ class Morpher:
         Q = _procrustes_rotation(np.asarray(S_target)[target_features], S[features])
         S_target = np.asarray(S_target, dtype=np.float64) @ Q.T  # the target's map, turned onto the source's
         warp_in, warp_out = S[features], S_target[target_features] - S[features]
-        self.network = fit_network(warp_in, warp_out, units=units, holdout=0.25) if units else None
-        W = S + (self.network(S) if self.network is not None else 0.0)
-        W /= np.linalg.norm(W, axis=1, keepdims=True)
+        folds = folded_triangles(S, F)
+        self.network = fit_network(warp_in, warp_out, units=units, holdout=0.25, admissible=lambda network: (
+            folded_triangles(_warped(S, network), F) <= folds)) if units else None
+        W = _warped(S, self.network) if self.network is not None else S
         image = bake_matrix(S_target, F_target, IMAGE_SIZE) @ np.asarray(V_target, dtype=np.float64)
         self.surface_points = readback_matrix(W, IMAGE_SIZE) @ image
         self.features, self.feature_targets = features, np.asarray(V_target, dtype=np.float64)[target_features]

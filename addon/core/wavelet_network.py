@@ -175,12 +175,15 @@ def _validation_cost(network, held_out):
     return float(np.sum((network.outputs(Xv) - Yv) ** 2))
 
 
-def levenberg_marquardt(network, Xs, Y, iterations=60, tolerance=1e-7, held_out=None, patience=5):
+def levenberg_marquardt(network, Xs, Y, iterations=60, tolerance=1e-7, held_out=None, patience=5, admissible=None):
     """Refine every parameter of ``network``; returns the network and the iterations used.
 
     With ``held_out`` scaled samples ``(Xv, Yv)``, the network returned is the one with the
     lowest held-out error, and training stops after ``patience`` steps without a new lowest.
+    ``admissible``: callable(network) -> bool; a network it refuses is never returned (the
+    start is taken to pass).
     """
+    admissible = admissible or (lambda candidate: True)
     best, best_cost, since = network, _validation_cost(network, held_out), 0
     theta = network.parameters()
     hidden = network.hidden(Xs)
@@ -215,10 +218,13 @@ def levenberg_marquardt(network, Xs, Y, iterations=60, tolerance=1e-7, held_out=
             break
         if held_out is not None:
             cost_out = _validation_cost(network, held_out)
-            best, best_cost, since = (network, cost_out, 0) if cost_out < best_cost else (best, best_cost, since + 1)
+            lower = cost_out < best_cost and admissible(network)
+            best, best_cost, since = (network, cost_out, 0) if lower else (best, best_cost, since + 1)
             if since >= patience:
                 break
-    return (best if held_out is not None else network), done
+    if held_out is None and admissible(network):
+        best = network
+    return best, done
 
 
 def _network_from(specs, chosen, H, Xs, Ys, lo, scale, k):
@@ -229,7 +235,7 @@ def _network_from(specs, chosen, H, Xs, Ys, lo, scale, k):
     return network
 
 
-def fit_network(X, Y, units=15, families=FAMILIES, iterations=60, holdout=0.0):
+def fit_network(X, Y, units=15, families=FAMILIES, iterations=60, holdout=0.0, admissible=None):
     """Train a wavelet network mapping ``X`` (n, k) to ``Y`` (n, m).
 
     Several starts are refined by Levenberg–Marquardt and the better one kept: the OLS selection
@@ -237,6 +243,9 @@ def fit_network(X, Y, units=15, families=FAMILIES, iterations=60, holdout=0.0):
     families that explain the data best. ``holdout``: fraction of the samples kept out of training (every
     k-th one) to choose how many selected units to keep, when to stop, and which start wins;
     for few scattered samples (a mesh's handles) this keeps the network from overfitting.
+    ``admissible``: callable(network) -> bool, a test of the network away from the samples
+    (a morph's warp must not fold the mesh); only networks that pass are kept, from the
+    selected prefixes to the trained ones. The network without units is taken to pass.
 
     Returns
     -------
@@ -244,6 +253,7 @@ def fit_network(X, Y, units=15, families=FAMILIES, iterations=60, holdout=0.0):
     selection and after Levenberg–Marquardt, iterations, seconds.
     """
     started = time.perf_counter()
+    admissible = admissible or (lambda network: True)
     X = np.asarray(X, dtype=np.float64)
     Y = np.asarray(Y, dtype=np.float64)
     if Y.ndim == 1:
@@ -270,13 +280,17 @@ def fit_network(X, Y, units=15, families=FAMILIES, iterations=60, holdout=0.0):
             return _validation_cost(network, held_out)
         return float(np.sum((network.outputs(Xs) - Ys) ** 2))
 
+    def prefix(chosen, c):
+        return _network_from(specs, chosen[:c], H, Xs, Ys, lo, scale, X.shape[1])
+
     def selection(columns):
         chosen, left = orthogonal_least_squares(H[:, columns], Ys, linear, units)
         chosen = [int(columns[c]) for c in chosen]
-        if held_out is not None and chosen:  # keep the prefix that predicts held-out samples best
-            chosen = chosen[:min(range(len(chosen) + 1),
-                                 key=lambda c: judged(_network_from(specs, chosen[:c], H, Xs, Ys, lo, scale, X.shape[1])))]
-        return chosen, left
+        if held_out is not None:  # the prefix that predicts held-out samples best
+            order = sorted(range(len(chosen) + 1), key=lambda c: judged(prefix(chosen, c)))
+        else:  # the longest
+            order = range(len(chosen), -1, -1)
+        return chosen[:next(c for c in order if c == 0 or admissible(prefix(chosen, c)))], left
 
     starts = [selection(np.arange(len(specs)))[0]]
     if len(families) > 1:
@@ -288,7 +302,7 @@ def fit_network(X, Y, units=15, families=FAMILIES, iterations=60, holdout=0.0):
         rms_selection = float(np.sqrt(np.mean((network(X) - Y) ** 2)))
         used = 0
         if iterations and chosen:
-            network, used = levenberg_marquardt(network, Xs, Ys, iterations, held_out=held_out)
+            network, used = levenberg_marquardt(network, Xs, Ys, iterations, held_out=held_out, admissible=admissible)
         cost = judged(network)
         if best is None or cost < best[0]:
             best = (cost, network, rms_selection, used)

@@ -143,6 +143,26 @@ def test_morph_onto_a_remesh_of_a_stretched_sphere():
         Morpher(V, F, S, RV, RF, S_target, features[:2], partners[:2])
 
 
+def test_a_morph_warp_that_would_fold_the_sphere_is_refused():
+    """Features on one half of a sphere, with noise: the held-out choice alone keeps a network
+    whose warp turns triangles of the empty half over; the morph's fold test keeps fewer units."""
+    from addon.core.morph import _warped, folded_triangles
+    from addon.core.wavelet_network import fit_network
+
+    V, F = icosphere(3)
+    S = V / np.linalg.norm(V, axis=1, keepdims=True)
+    assert folded_triangles(S, F) == 0 and folded_triangles(S, F[:, ::-1]) == len(F)
+    rng = np.random.default_rng(2)
+    features = rng.choice(np.flatnonzero(S[:, 2] > 0.0), 40, replace=False)
+    warp = 0.15 * np.column_stack([np.sin(3 * S[features, 0]), np.cos(3 * S[features, 1]), np.zeros(40)])
+    warp += rng.normal(0, 0.05, warp.shape)
+    free = fit_network(S[features], warp, units=15, holdout=0.25)
+    kept = fit_network(S[features], warp, units=15, holdout=0.25,
+                       admissible=lambda network: folded_triangles(_warped(S, network), F) == 0)
+    assert folded_triangles(_warped(S, free), F) > 0
+    assert folded_triangles(_warped(S, kept), F) == 0 and 0 < kept.report["units"] < free.report["units"]
+
+
 def test_closest_rotations_match_the_svd_answer_on_every_kind_of_matrix():
     from addon.core.laplacian_editing import closest_rotations
 

@@ -93,6 +93,21 @@ def test_holdout_keeps_a_network_of_few_samples_from_overfitting():
     assert np.abs(network(Xt) - (Xt @ np.array([[1.0], [2.0], [-1.0]]) + 0.5)).max() < 1e-6
 
 
+def test_a_network_the_caller_refuses_is_never_returned():
+    rng = np.random.default_rng(6)
+    X = rng.uniform(-1, 1, (300, 3))
+    Y = np.column_stack([np.sin(2 * X[:, 0]) * X[:, 1], np.exp(-X[:, 2] ** 2), X[:, 0] * X[:, 1] * X[:, 2]])
+    seen = []
+
+    def at_most_four_units(network):
+        seen.append(len(network.families))
+        return len(network.families) <= 4
+
+    network = fit_network(X, Y, units=15, admissible=at_most_four_units)
+    assert network.report["units"] == 4 and max(seen) > 4  # the longest prefix that passes, then trained
+    assert fit_network(X, Y, units=15, admissible=lambda candidate: False).report["units"] == 0
+
+
 def test_bad_samples_are_refused():
     with pytest.raises(ValueError, match="matching finite samples"):
         fit_network(np.zeros((5, 2)), np.zeros((4, 1)))

@@ -72,10 +72,9 @@ def test_deform_harness_morphs_onto_other_connectivity(tmp_path, data):
     d = np.linalg.norm(np.ptp(rest, axis=0))
     # The feature targets are the remesh vertices nearest the pose's features (0.5 % of d off, on a
     # remesh with edges of 1.7 % of d), so rounding-level changes to either sphere map move this
-    # error within 1.2–2.1 % (measured with SuperLU's column and symmetric orderings). Debian's
-    # Blender 4.3.2 (numpy 2.2, Python 3.13) gives 4.1 % on stop 44's machine, the same before and
-    # after that stop's change, where the bpy module gives 1.2 %: not yet explained.
-    assert np.sqrt(np.mean(np.sum((X - pose) ** 2, axis=1))) / d < 0.05
+    # error within 1.0–2.1 %. Debian's numpy 2.2 gave other (as good) sphere maps, on which the
+    # network kept 13 units whose warp folded 210 triangles: 4.1 % until the morph refused folds.
+    assert np.sqrt(np.mean(np.sum((X - pose) ** 2, axis=1))) / d < 0.03
     (tmp_path / "t.txt").write_text("1 2 3")
     result = harness("deform", data("sequences", "cactus", "cactus0.ply"), "--target", str(tmp_path / "remesh.obj"),
                      "--handles", str(tmp_path / "f.txt"), "--target-handles", str(tmp_path / "t.txt"),
