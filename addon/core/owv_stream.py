@@ -17,7 +17,8 @@ VERSION = 17  # 2: compact MESH chunk, sequence streams; 3: MESH positions acros
 # 13: integer blocks of zero-triple runs, interpolated handle offsets in half steps;
 # 14: integer blocks with varint lengths, their Rice and Huffman codes' bit counts implied by their ends;
 # 15: HNDL may list the edited and the interpolated layers' handles apart; 16: FRAM layers may scale the step (flag 128);
-# 17: a compact FRAM head, inter layers' vertex residuals in codes learned from the layers before
+# 17: a compact FRAM head, inter layers' vertex residuals in codes learned from the layers before,
+# MESH symbols' coding named (Huffman-coded threes) and neighbour walk orders, HNDL lists as Rice-coded gaps
 READABLE = (4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17)  # version 4 to 16 streams still decode exactly as they did
 MAX_CHUNK = 1 << 30
 

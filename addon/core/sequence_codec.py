@@ -306,9 +306,10 @@ class LearnedCodes:
 
     def add(self, values):
         """Count a coded layer's vertex residual ints (3n,)."""
-        kept, runs = _runs_of(np.asarray(values).ravel())
+        values = np.asarray(values).ravel()
+        kept, runs = _runs_of(values)
         self.runs += np.bincount(np.minimum(runs, LEARNED_RUN_CAP), minlength=LEARNED_RUN_CAP + 1)
-        symbols, _ = _triple_symbols(np.asarray(values).reshape(-1, _GROUP)[kept])
+        symbols, _ = _triple_symbols(values.reshape(-1, _GROUP)[kept])
         self.triples += np.bincount(symbols, minlength=_ESCAPE + 1)
         self._lengths = None
 
@@ -953,7 +954,6 @@ class SequenceEncoder:
             intra = _is_intra(k, header)
             eighths = schedule[0] if intra else schedule[2 - _group_offset(k, header) % 2]
             step = header.step * eighths / 8  # what the decoder derives from the layer's eighths
-            codes = _learned_codes(learned, intra, eighths)
             if k in models:
                 model = models[k]
                 if intra or not 0 <= model.reference < k or model.reference in models:
@@ -970,6 +970,7 @@ class SequenceEncoder:
                 infos.append(LayerInfo(k, False, 0.0, len(payload) + 12, len(data), model=True))
             else:
                 smoothed = False
+                codes = _learned_codes(learned, intra, eighths)
                 if intra:
                     coefficients = np.zeros((3, 0), np.int64)
                     prediction = np.broadcast_to(header.centre, target.shape)
