@@ -1,4 +1,5 @@
-"""Integer vertex positions predicted from their decoded neighbours, for an intra layer.
+"""Integer vertex positions predicted from their decoded neighbours, for an intra layer, and an
+inter layer's vertex residual ints predicted from their neighbours' (format version 18).
 
 A mesh's positions are smooth along the surface, so a position quantized to integers is sent as
 its difference to a prediction from positions already decoded (format version 11; Touma and
@@ -11,6 +12,12 @@ no such triangle, by the rounded mean of its neighbours decoded at earlier ticks
 always has one); level 0 (vertex 0, and any vertex it does not reach) is predicted by 0. Every
 step is integer arithmetic, so every decoder gets the same values. Elastic cow's rest layer at
 its intra quarter step: 5.1 KB where the image and vertex residuals took 8.0.
+
+What a temporal prediction misses is smooth along the surface too: at gltfpack's psnr, the
+elastic cow's vertex residual ints correlate with their neighbours' mean at 0.53–0.83. The same
+ticks give an inter layer's ints as their difference to ``w/8`` of the rounded mean of the
+neighbours decoded at earlier ticks (2.44 of them on average); ``w`` = 4 or 6 cut those ints'
+blocks by 5.5 % there. A parallelogram would add three neighbours' noise instead of averaging it.
 """
 
 import numpy as np
@@ -42,20 +49,16 @@ class ParallelogramPredictor:
         has_parallelogram = np.bincount(v[closes], minlength=n) > 0
         mean = (self.tick[j] < self.tick[i]) & ~has_parallelogram[i]
         self.neighbours = _Links(i[mean], j[mean][:, None], self.tick)
+        earlier = self.tick[j] < self.tick[i]
+        self.earlier = _Links(i[earlier], j[earlier][:, None], self.tick)
         self.order = np.argsort(self.tick, kind="stable")
         self.tick_ends = np.searchsorted(self.tick[self.order], np.arange(self.tick.max(initial=0) + 1), "right")
 
     def _add_predictions(self, q, target, ticks=None):
         """Add to ``target`` (n, 3) the prediction from ``q`` of every vertex of ``ticks`` (a
         slice of ticks; None: all), which needs every position decoded before them in ``q``."""
-        for links, value in ((self.parallelograms, lambda ends: q[ends[:, 0]] + q[ends[:, 1]] - q[ends[:, 2]]),
-                             (self.neighbours, lambda ends: q[ends[:, 0]])):
-            groups = slice(None) if ticks is None else slice(links.tick_groups[ticks.start], links.tick_groups[ticks.stop])
-            vertices, first, count = links.vertex[groups], links.first[groups], links.count[groups]
-            if len(vertices):
-                rows = slice(first[0], first[-1] + count[-1])
-                total = np.add.reduceat(value(links.ends[rows]), first - first[0], axis=0)
-                target[vertices] += (2 * total + count[:, None]) // (2 * count[:, None])
+        _add_means(self.parallelograms, lambda ends: q[ends[:, 0]] + q[ends[:, 1]] - q[ends[:, 2]], target, 8, ticks)
+        _add_means(self.neighbours, lambda ends: q[ends[:, 0]], target, 8, ticks)
 
     def residuals(self, q):
         """``q`` (n, 3) int64 minus its prediction, every vertex at once (the encoder has them all)."""
@@ -66,14 +69,39 @@ class ParallelogramPredictor:
     def positions(self, residuals):
         """Inverse of :meth:`residuals`, tick by tick; ValueError if a position would pass
         ``MAX_MAGNITUDE`` (only a hostile stream's residuals get there)."""
+        return self._undo(residuals, self._add_predictions, "position")
+
+    def neighbour_residuals(self, q, eighths):
+        """``q`` (n, 3) int64 minus ``eighths``/8 of the rounded mean of its earlier neighbours'."""
+        prediction = np.zeros_like(q)
+        _add_means(self.earlier, lambda ends: q[ends[:, 0]], prediction, eighths)
+        return q - prediction
+
+    def from_neighbour_residuals(self, residuals, eighths):
+        """Inverse of :meth:`neighbour_residuals`, tick by tick (ValueError as :meth:`positions`)."""
+        return self._undo(residuals, lambda q, target, ticks: _add_means(
+            self.earlier, lambda ends: q[ends[:, 0]], target, eighths, ticks), "vertex int")
+
+    def _undo(self, residuals, add_predictions, what):
         if len(residuals) and np.abs(residuals).max() > MAX_MAGNITUDE:
-            raise ValueError(f"position residuals beyond ±{MAX_MAGNITUDE}")
+            raise ValueError(f"{what} residuals beyond ±{MAX_MAGNITUDE}")
         q = residuals.copy()
         for tick, (start, end) in enumerate(zip(self.tick_ends[:-1], self.tick_ends[1:]), start=1):
-            self._add_predictions(q, q, slice(tick, tick + 1))
+            add_predictions(q, q, slice(tick, tick + 1))
             if end > start and np.abs(q[self.order[start:end]]).max() > MAX_MAGNITUDE:
-                raise ValueError(f"positions beyond ±{MAX_MAGNITUDE}")
+                raise ValueError(f"{what}s beyond ±{MAX_MAGNITUDE}")
         return q
+
+
+def _add_means(links, value, target, eighths, ticks=None):
+    """Add to ``target`` (n, 3) ``eighths``/8 of the rounded mean of ``value(ends)`` over each
+    vertex's links, for the vertices of ``ticks`` (a slice; None: all)."""
+    groups = slice(None) if ticks is None else slice(links.tick_groups[ticks.start], links.tick_groups[ticks.stop])
+    vertices, first, count = links.vertex[groups], links.first[groups], links.count[groups]
+    if len(vertices):
+        rows = slice(first[0], first[-1] + count[-1])
+        total = np.add.reduceat(value(links.ends[rows]), first - first[0], axis=0)
+        target[vertices] += (2 * eighths * total + 8 * count[:, None]) // (16 * count[:, None])
 
 
 class _Links:

@@ -110,6 +110,9 @@ _INTERPOLATED_HANDLES = 12  # the first whose handle layers may interpolate thei
 _HALF_STEP_INTERPOLATION = 13  # the first whose interpolated offsets are in INTERPOLATED_STEP_RATIO steps
 _HANDLES_BY_KIND = 15  # the first whose HNDL chunk may list edited and interpolated layers' handles apart
 _STEP_SCHEDULES = 16  # the first whose layers may scale the header's step (FRAM flag 128 and a byte of eighths)
+_NEIGHBOUR_INTS = 18  # the first whose inter layers may send their vertex ints against their neighbours'
+# (flag _POSITIONS and a byte of the weight in eighths; parallelogram.ParallelogramPredictor.neighbour_residuals)
+NEIGHBOUR_WEIGHTS = (4, 6)  # the weights, in eighths, the encoder tries
 
 
 def _dead_zone(x, zone):
@@ -1107,9 +1110,18 @@ class SequenceEncoder:
                 break
             candidates.append((bits, ratio, (image_step, q, approximation), qv))
         bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
+        vertex_block, weight = _pack_ints(qv.ravel(), learned=learned, last=True), 0
+        if not intra and self.positions is not None and NEIGHBOUR_WEIGHTS:  # or against the neighbours'
+            estimate, eighths_of_mean, against = min(  # packed only if its estimate promises a gain
+                (_estimated_bits(r), w, r) for w in NEIGHBOUR_WEIGHTS
+                for r in [self.positions.neighbour_residuals(qv, w)])
+            if estimate < _estimated_bits(qv):
+                block = _pack_ints(against.ravel(), last=True)
+                if len(block) + 1 < len(vertex_block):
+                    vertex_block, weight = block, eighths_of_mean
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
                  | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0) | (_INTERPOLATED if interpolated else 0))
-        payload = _layer_head(k, flags, eighths)
+        payload = _layer_head(k, flags, eighths, weight)
         if coefficients.size:  # one column's three channels after another
             payload += _pack_ints(coefficients.T)
         if offsets is not None:
@@ -1118,7 +1130,7 @@ class SequenceEncoder:
         if image is not None:
             image_step, q, approximation = image
             payload += struct.pack("<f", image_step) + _pack_ints(q)
-        payload += _pack_ints(qv.ravel(), learned=learned, last=True)
+        payload += vertex_block
         decoded = prediction + approximation + qv * step
         if intra and self.positions is not None:
             q = np.rint(residual / step)
@@ -1156,14 +1168,15 @@ def _group_offset(k, header):
     return k % header.key_interval if header.key_interval else k
 
 
-def _layer_head(k, flags, eighths):
-    """A FRAM payload's head: its flags, the layer (varint), and (flag ``_SCALED``) its step in
-    eighths of the header's when that is not 8. (Before format version 17: the layer as a u32,
-    the flags, and a byte of the predictor's coefficients per channel, which the layer's
-    references and flags imply.)"""
-    if eighths == 8:
-        return bytes([flags]) + varint.encode([k])
-    return bytes([flags | _SCALED]) + varint.encode([k]) + bytes([eighths])
+def _layer_head(k, flags, eighths, neighbour_weight=0):
+    """A FRAM payload's head: its flags, the layer (varint), (flag ``_SCALED``) its step in
+    eighths of the header's when that is not 8, and (an inter layer's flag ``_POSITIONS``) the
+    weight in eighths of the neighbours' mean its vertex ints are sent against. (Before format
+    version 17: the layer as a u32, the flags, and a byte of the predictor's coefficients per
+    channel, which the layer's references and flags imply.)"""
+    flags |= (_SCALED if eighths != 8 else 0) | (_POSITIONS if neighbour_weight else 0)
+    return (bytes([flags]) + varint.encode([k]) + (bytes([eighths]) if eighths != 8 else b"")
+            + (bytes([neighbour_weight]) if neighbour_weight else b""))
 
 
 def _frame_flags(payload, version=owv_stream.VERSION):
@@ -1507,12 +1520,16 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
              | (_SCALED if version >= _STEP_SCHEDULES else 0))
     if (intra != bool(_is_intra(k, header)) or flags & ~known
             or bool(flags & _FINE) != (intra and header.mode == "inter") or (smoothed and (intra or smoother is None))
-            or (flags & _POSITIONS and (flags & (_IMAGE | _HANDLES) or not intra))
+            or (flags & _POSITIONS and intra and flags & (_IMAGE | _HANDLES))
+            or (flags & _POSITIONS and not intra and version < _NEIGHBOUR_INTS)
             or (flags & _INTERPOLATED and not flags & _HANDLES)):
         raise OwvError(f"layer {k} has flags {flags}, which this stream's mode does not allow")
     eighths = r.unpack("<B")[0] if flags & _SCALED else 8
     if not 1 <= eighths <= MAX_STEP_EIGHTHS or (flags & _SCALED and eighths == 8):
         raise OwvError(f"layer {k} scales its step by {eighths} eighths (1 … {MAX_STEP_EIGHTHS}, 8 unsent)")
+    neighbour_weight = r.unpack("<B")[0] if flags & _POSITIONS and not intra else 0
+    if flags & _POSITIONS and not intra and not 1 <= neighbour_weight <= 8:
+        raise OwvError(f"layer {k} weighs its neighbours' ints by {neighbour_weight} eighths (1 … 8)")
     layer_step = header.step * eighths / 8
     refs = [] if intra else _reference_indices(k, header, model_coded)
     codes = _learned_codes(learned, intra, eighths) if compact else None
@@ -1532,7 +1549,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     if not np.isfinite(coefficients).all():
         raise OwvError(f"layer {k} has non-finite predictor coefficients")
     step = layer_step * (KEY_STEP_RATIO if flags & _FINE else 1)
-    if flags & _POSITIONS:
+    if flags & _POSITIONS and intra:
         try:
             q = positions.positions(_unpack_ints(r, 3 * header.vertices, version, last=compact).reshape(-1, 3))
         except ValueError as error:
@@ -1561,7 +1578,12 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
             raise OwvError(f"layer {k} has an invalid image quantizer step")
         q = _unpack_ints(r, lay.count, version)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
-    q = _unpack_ints(r, 3 * header.vertices, version, learned=codes, last=compact)
+    q = _unpack_ints(r, 3 * header.vertices, version, learned=None if neighbour_weight else codes, last=compact)
+    if neighbour_weight:
+        try:
+            q = positions.from_neighbour_residuals(q.reshape(-1, 3), neighbour_weight)
+        except ValueError as error:
+            raise OwvError(f"layer {k}: {error}") from None
     if codes is not None:
         codes.add(q)
     V += q.reshape(-1, 3) * step

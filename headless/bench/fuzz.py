@@ -14,7 +14,7 @@ from addon.core.model_layers import DeformModel
 from addon.core.octahedral import sphere_to_square
 from addon.core.owv_stream import OwvError, Reader
 from addon.core.sequence import sequence_encoder
-from addon.core.sequence_codec import _HANDLES, _IMAGE, _INTRA, _SCALED, decode_sequence
+from addon.core.sequence_codec import _HANDLES, _IMAGE, _INTRA, _POSITIONS, _SCALED, decode_sequence
 
 from .shapes import icosahedron, icosphere
 
@@ -115,7 +115,8 @@ def positions_stream():
 
 def interpolated_stream():
     """Five layers of the 642-vertex sphere squashed and twisted a little more each time, with
-    10 % handles: layers 2–4 interpolate their handle offsets (flag 64), layer 1 is edited."""
+    10 % handles: layer 3 interpolates its handle offsets (flag 64), layers 1 and 2 are edited,
+    and layers 1, 2 and 4 send their vertex ints against their neighbours' (flag 32)."""
     S, F, frames = _twisted_sphere(5, 0.15, 0.05, 0.04)
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 3e-4, handle_fraction=0.1).data
 
@@ -139,6 +140,7 @@ def integer_block_kinds(data):
         r = Reader(payload, "FRAM")
         (flags,), _ = r.unpack("<B"), r.varint()
         r.take(1 if flags & _SCALED else 0)
+        r.take(1 if flags & _POSITIONS and not flags & _INTRA else 0)  # the neighbours' weight
         for present, skip in ((not flags & _INTRA, 0), (flags & _HANDLES, 0), (flags & _IMAGE, 4)):
             if present:
                 r.take(skip)

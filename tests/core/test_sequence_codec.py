@@ -90,11 +90,11 @@ def test_coding_with_image_layers_stops_once_they_cannot_pay_for_the_positions(s
 
 def test_a_pass_without_image_layers_takes_the_intra_layers_the_first_coded_without_one(sphere, encoder,
                                                                                        monkeypatch):
-    """An intra layer is coded from its frame alone; here layers 1, 5 and 6 take image parts, so
-    the sequence is coded twice, and intra layers 0 and 4 once each."""
+    """An intra layer is coded from its frame alone; here layer 1 takes an image part, so the
+    sequence is coded twice, and intra layers 0 and 4 once each."""
     frames = wobble(sphere[0])
     with_images, _ = encoder._encode(frames, 1e-3, key_interval=4)
-    assert [info.image_ratio > 0 for info in with_images.layers] == [False, True, False, False, False, True, True, False]
+    assert [info.image_ratio > 0 for info in with_images.layers] == [False, True] + [False] * 6
     plain, _ = encoder._encode(frames, 1e-3, key_interval=4, image_ratios=())
     coded, code_residual = [], sc.SequenceEncoder._code_residual
     monkeypatch.setattr(sc.SequenceEncoder, "_code_residual",
@@ -326,6 +326,38 @@ def test_a_layer_step_out_of_range_is_refused(sphere, encoder, eighths):
         return kind, body[:2] + bytes([eighths]) + body[3:] if kind == "FRAM" and body[1] == 2 else body
 
     with pytest.raises(OwvError, match=f"layer 2 scales its step by {eighths} eighths"):
+        sc.decode_sequence(_rebuilt(encoded.data, forge))
+
+
+def _neighbour_weights(data):
+    """{layer: the weight byte} of the inter layers that send their ints against their neighbours'."""
+    return {body[1]: body[2] for kind, body, _ in owv_stream.read_chunks(data)
+            if kind == "FRAM" and body[0] & 32 and not body[0] & (1 | 128)}
+
+
+def test_inter_ints_against_their_neighbours_are_sent_only_where_smaller(sphere, encoder, monkeypatch):
+    """At a fine step the layers' residuals are smooth along the surface: some inter layers send
+    their ints against the mean of their earlier neighbours' (flag 32 and the weight byte), the
+    decoder gets the same layers, and the stream is shorter than without."""
+    frames, step = wobble(sphere[0]), 3e-5
+    encoded = encoder.encode(frames, step)
+    weights = _neighbour_weights(encoded.data)
+    assert weights and set(weights.values()) <= set(sc.NEIGHBOUR_WEIGHTS)
+    np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
+    monkeypatch.setattr(sc, "NEIGHBOUR_WEIGHTS", ())
+    plain = encoder.encode(frames, step)
+    assert not _neighbour_weights(plain.data) and len(encoded.data) < 0.98 * len(plain.data)
+
+
+@pytest.mark.parametrize("weight", [0, 9])
+def test_a_neighbour_weight_out_of_range_is_refused(sphere, encoder, weight):
+    encoded = encoder.encode(wobble(sphere[0]), 3e-5)
+    k = min(_neighbour_weights(encoded.data))
+
+    def forge(kind, body):
+        return (kind, body[:2] + bytes([weight]) + body[3:]) if kind == "FRAM" and body[1] == k else (kind, body)
+
+    with pytest.raises(OwvError, match=f"layer {k} weighs its neighbours' ints by {weight} eighths"):
         sc.decode_sequence(_rebuilt(encoded.data, forge))
 
 
@@ -1125,7 +1157,7 @@ def _flags(data):
 def test_a_smoothed_layer_in_a_stream_without_smoothing_is_refused(sphere, encoder):
     data = encoder.encode(wobble(sphere[0], layers=4), 1e-3, smoothing=0).data
     flagged = _rebuilt(data, lambda kind, body: (kind, bytes([body[0] | sc._SMOOTHED]) + body[1:])
-                       if kind == "FRAM" and body[0] == 0 else (kind, body))
+                       if kind == "FRAM" and not body[0] & sc._INTRA else (kind, body))
     with pytest.raises(OwvError, match="flags"):
         sc.decode_sequence(flagged)
     with pytest.raises(ValueError, match="smoothing must be between 0 and 64"):
@@ -1199,7 +1231,10 @@ def test_a_rest_layer_the_editor_refuses_is_coded_without_handles(bending, encod
 
 def test_an_elastic_motion_interpolates_its_handle_offsets(sphere, encoder, monkeypatch):
     """The wobble is no edit of the rest pose, but what its linear prediction misses is smooth:
-    its layers take the interpolated offsets, which a decoder applies without a factorization."""
+    its layers take the interpolated offsets, which a decoder applies without a factorization.
+    (Sending the ints against their neighbours' takes up much of that smooth part too, so it is
+    left out here: with it, edited offsets alone give the shorter stream, 4,211 against 4,228 bytes.)"""
+    monkeypatch.setattr(sc, "NEIGHBOUR_WEIGHTS", ())
     frames = wobble(sphere[0], layers=5)
     encoded = encoder.encode(frames, 3e-4, handle_fraction=0.1)
     interpolated = [layer.index for layer in encoded.layers if layer.interpolated]

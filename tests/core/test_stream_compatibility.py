@@ -23,7 +23,7 @@ from tests.core.test_sequence_codec import bent_caps, wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12", 13: "_v13", 14: "_v14", 15: "_v15", 16: "_v16", 17: "_v17"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12", 13: "_v13", 14: "_v14", 15: "_v15", 16: "_v16", 17: "_v17", 18: "_v18"}  # the version 4 files kept their first names
 MODELLED = [version for version in owv_stream.READABLE if version >= 9]  # MODL chunks carry the network
 POSITIONED = [version for version in owv_stream.READABLE if version >= 11]  # intra layers as predicted positions
 
@@ -56,14 +56,17 @@ def positioned(version):
 # version 15 wobble's HNDL lists the handles of its edited layer 1 and of its interpolated ones apart;
 # the version 16 knight's layers scale the step (128: its intra layer at 16 eighths, the others at 10 and 6);
 # the version 17 streams have compact FRAM heads, and the knight's layer 6 sends its vertex residuals in
-# codes learned from layer 4.
+# codes learned from layer 4 (as in version 18); in the version 18 streams some inter layers send their
+# vertex residuals against their neighbours' (32: the wobble's layers 1, 2 and 4, the knight's 1 and 2).
 MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
                 8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16], 11: [9, 4, 20, 16, 16],
                 12: [9, 4, 84, 84, 84], 13: [9, 4, 84, 84, 84], 14: [9, 4, 84, 84, 84],
-                15: [9, 4, 84, 84, 84], 16: [9, 4, 84, 84, 84], 17: [9, 4, 84, 84, 84]}
+                15: [9, 4, 84, 84, 84], 16: [9, 4, 84, 84, 84], 17: [9, 4, 84, 84, 84],
+                18: [9, 36, 52, 84, 48]}
 POSITIONED_FLAGS = {11: [41, 0, 16, 16, 16], 12: [41, 68, 16, 16, 16], 13: [41, 68, 16, 16, 16], 14: [41, 68, 16, 84, 0],
                     15: [41, 68, 16, 84, 16], 16: [169, 196, 212, 144, 212],
-                    17: [169, 128, 212, 128, 212, 144, 144]}  # 32: intra positions; 68: interpolated
+                    17: [169, 128, 212, 128, 212, 144, 144],
+                    18: [169, 160, 244, 128, 212, 144, 144]}  # 32: intra positions, or inter ints on neighbours'; 68: interpolated
 
 
 def _decoded_still(data):
@@ -130,11 +133,13 @@ def test_a_sequence_stream_with_predicted_positions_decodes_as_it_did(version):
                                                 (13, "layer 0 chunk is too short"),
                                                 (14, "handles chunk has 79 trailing bytes"),
                                                 (15, "layer 0 has flags 169"),
-                                                (16, "mesh chunk is too short")])
+                                                (16, "mesh chunk is too short"),
+                                                (17, "layer 1 has flags 36")])
 def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_came_later(relabelled, reason):
     # Huffman blocks came with 6, walked meshes with 7, bare ones with 8, predicted positions
     # with 11, interpolated handle offsets with 12, blocks of runs with 13, varint block lengths with 14,
-    # handles by kind with 15, scaled steps with 16, coded Edgebreaker symbols and compact FRAM heads with 17
+    # handles by kind with 15, scaled steps with 16, coded Edgebreaker symbols and compact FRAM heads with 17,
+    # inter ints against their neighbours' with 18
     source = (positioned if relabelled in (10, 12, 15) else moving)(relabelled + 1).read_bytes()
     data = source[:4] + relabelled.to_bytes(2, "little") + source[6:]  # the CRCs do not cover the version
     with pytest.raises(owv_stream.OwvError, match=reason):
