@@ -112,7 +112,7 @@ _HANDLES_BY_KIND = 15  # the first whose HNDL chunk may list edited and interpol
 _STEP_SCHEDULES = 16  # the first whose layers may scale the header's step (FRAM flag 128 and a byte of eighths)
 _NEIGHBOUR_INTS = 18  # the first whose inter layers may send their vertex ints against their neighbours'
 # (flag _POSITIONS and a byte of the weight in eighths; parallelogram.ParallelogramPredictor.neighbour_residuals)
-NEIGHBOUR_WEIGHTS = (4, 6)  # the weights, in eighths, the encoder tries
+NEIGHBOUR_WEIGHTS = (3, 4, 5, 6, 7)  # the weights, in eighths, whose entropy estimates the encoder compares
 
 
 def _dead_zone(x, zone):

@@ -1233,7 +1233,7 @@ def test_an_elastic_motion_interpolates_its_handle_offsets(sphere, encoder, monk
     """The wobble is no edit of the rest pose, but what its linear prediction misses is smooth:
     its layers take the interpolated offsets, which a decoder applies without a factorization.
     (Sending the ints against their neighbours' takes up much of that smooth part too, so it is
-    left out here: with it, edited offsets alone give the shorter stream, 4,211 against 4,228 bytes.)"""
+    left out here: with it, edited offsets alone give the shorter stream, 4,203 against 4,214 bytes.)"""
     monkeypatch.setattr(sc, "NEIGHBOUR_WEIGHTS", ())
     frames = wobble(sphere[0], layers=5)
     encoded = encoder.encode(frames, 3e-4, handle_fraction=0.1)
