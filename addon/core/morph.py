@@ -25,7 +25,7 @@ IMAGE_SIZE = 257
 
 
 def folded_triangles(S, F):
-    """Triangles (m, 3) of positions ``S`` (n, 3) on the unit sphere that face inward (or are flat)."""
+    """How many of the triangles ``F`` (m, 3) face inward (or are flat) at the sphere positions ``S`` (n, 3)."""
     a, b, c = S[F[:, 0]], S[F[:, 1]], S[F[:, 2]]
     return int(np.count_nonzero(np.einsum("ij,ij->i", np.cross(b - a, c - a), a + b + c) <= 0))
 

@@ -16,8 +16,9 @@ its intra quarter step: 5.1 KB where the image and vertex residuals took 8.0.
 What a temporal prediction misses is smooth along the surface too: at gltfpack's psnr, the
 elastic cow's vertex residual ints correlate with their neighbours' mean at 0.53–0.83. The same
 ticks give an inter layer's ints as their difference to ``w/8`` of the rounded mean of the
-neighbours decoded at earlier ticks (2.44 of them on average); ``w`` = 4 or 6 cut those ints'
-blocks by 5.5 % there (all six neighbours would cut 0.6 % more, but need two passes). A parallelogram would add three neighbours' noise instead of averaging it.
+neighbours decoded at earlier ticks (2.44 of them on average): the cow's stream at that psnr
+takes 149,994 bytes instead of 159,363. Every neighbour (a second pass over an independent set)
+would save 0.6 % more; a parallelogram would add three neighbours' noise instead of averaging it.
 """
 
 import numpy as np
