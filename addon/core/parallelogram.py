@@ -72,11 +72,16 @@ class ParallelogramPredictor:
         ``MAX_MAGNITUDE`` (only a hostile stream's residuals get there)."""
         return self._undo(residuals, self._add_predictions, "position")
 
-    def neighbour_residuals(self, q, eighths):
-        """``q`` (n, 3) int64 minus ``eighths``/8 of the rounded mean of its earlier neighbours'."""
-        prediction = np.zeros_like(q)
-        _add_means(self.earlier, lambda ends: q[ends[:, 0]], prediction, eighths)
-        return q - prediction
+    def neighbour_residuals(self, q, weights):
+        """For each ``w`` of ``weights`` (eighths), ``q`` (n, 3) int64 minus ``w``/8 of the
+        rounded mean of its earlier neighbours': a list of (n, 3)."""
+        vertices, total, count = _link_sums(self.earlier, lambda ends: q[ends[:, 0]])
+        residuals = []
+        for eighths in weights:
+            residual = q.copy()
+            residual[vertices] -= _scaled_means(total, count, eighths)
+            residuals.append(residual)
+        return residuals
 
     def from_neighbour_residuals(self, residuals, eighths):
         """Inverse of :meth:`neighbour_residuals`, tick by tick (ValueError as :meth:`positions`)."""
@@ -94,15 +99,27 @@ class ParallelogramPredictor:
         return q
 
 
+def _link_sums(links, value, ticks=None):
+    """The vertices (g,) of ``ticks`` (a slice; None: all) that have links, the sums (g, 3) of
+    ``value(ends)`` over each one's links, and their counts (g,)."""
+    groups = slice(None) if ticks is None else slice(links.tick_groups[ticks.start], links.tick_groups[ticks.stop])
+    vertices, first, count = links.vertex[groups], links.first[groups], links.count[groups]
+    if not len(vertices):
+        return vertices, np.zeros((0, 3), dtype=np.int64), count
+    rows = slice(first[0], first[-1] + count[-1])
+    return vertices, np.add.reduceat(value(links.ends[rows]), first - first[0], axis=0), count
+
+
+def _scaled_means(total, count, eighths):
+    """``eighths``/8 of the rounded means ``total / count`` (g, 3), in integers."""
+    return (2 * eighths * total + 8 * count[:, None]) // (16 * count[:, None])
+
+
 def _add_means(links, value, target, eighths, ticks=None):
     """Add to ``target`` (n, 3) ``eighths``/8 of the rounded mean of ``value(ends)`` over each
     vertex's links, for the vertices of ``ticks`` (a slice; None: all)."""
-    groups = slice(None) if ticks is None else slice(links.tick_groups[ticks.start], links.tick_groups[ticks.stop])
-    vertices, first, count = links.vertex[groups], links.first[groups], links.count[groups]
-    if len(vertices):
-        rows = slice(first[0], first[-1] + count[-1])
-        total = np.add.reduceat(value(links.ends[rows]), first - first[0], axis=0)
-        target[vertices] += (2 * eighths * total + 8 * count[:, None]) // (16 * count[:, None])
+    vertices, total, count = _link_sums(links, value, ticks)
+    target[vertices] += _scaled_means(total, count, eighths)
 
 
 class _Links:

@@ -1113,8 +1113,8 @@ class SequenceEncoder:
         vertex_block, weight = _pack_ints(qv.ravel(), learned=learned, last=True), 0
         if not intra and self.positions is not None and NEIGHBOUR_WEIGHTS:  # or against the neighbours'
             estimate, eighths_of_mean, against = min(  # packed only if its estimate promises a gain
-                (_estimated_bits(r), w, r) for w in NEIGHBOUR_WEIGHTS
-                for r in [self.positions.neighbour_residuals(qv, w)])
+                (_estimated_bits(r), w, r)
+                for w, r in zip(NEIGHBOUR_WEIGHTS, self.positions.neighbour_residuals(qv, NEIGHBOUR_WEIGHTS)))
             if estimate < _estimated_bits(qv):
                 block = _pack_ints(against.ravel(), last=True)
                 if len(block) + 1 < len(vertex_block):

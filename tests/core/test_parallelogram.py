@@ -67,14 +67,13 @@ def test_neighbour_means_on_the_octahedron_by_hand():
     V, F = octahedron()
     q = np.array([[8, 0, 0], [0, 0, 0], [1, 3, 0], [3, 5, 0], [0, 0, 7], [0, 0, -9]], dtype=np.int64)
     predictor = ParallelogramPredictor(len(V), F)
-    full = predictor.neighbour_residuals(q, 8)
+    full, half = predictor.neighbour_residuals(q, (8, 4))
     np.testing.assert_array_equal(full[0], q[0])  # the root: predicted by 0
     np.testing.assert_array_equal(full[2:], q[2:] - q[0])
     np.testing.assert_array_equal(full[1], [-1, -2, 0])  # its four neighbours' rounded mean is (1, 2, 0)
-    half = predictor.neighbour_residuals(q, 4)
     np.testing.assert_array_equal(half[2:], q[2:] - [4, 0, 0])  # half of +x's 8
     for eighths in range(1, 9):
-        np.testing.assert_array_equal(predictor.from_neighbour_residuals(predictor.neighbour_residuals(q, eighths),
+        np.testing.assert_array_equal(predictor.from_neighbour_residuals(predictor.neighbour_residuals(q, [eighths])[0],
                                                                          eighths), q)
 
 
@@ -83,13 +82,13 @@ def test_neighbour_residuals_invert_exactly_and_follow_the_ticks():
     predictor = ParallelogramPredictor(len(V), F)
     q = np.random.default_rng(6).integers(-10 ** 6, 10 ** 6, size=(len(V), 3))
     for eighths in (1, 4, 6, 8):
-        np.testing.assert_array_equal(predictor.from_neighbour_residuals(predictor.neighbour_residuals(q, eighths),
+        np.testing.assert_array_equal(predictor.from_neighbour_residuals(predictor.neighbour_residuals(q, [eighths])[0],
                                                                          eighths), q)
     links = predictor.earlier
     predicted = np.repeat(links.vertex, links.count)
     assert (predictor.tick[links.ends[:, 0]] < predictor.tick[predicted]).all()
     constant = np.full((len(V), 3), 5, dtype=np.int64)
-    residuals = predictor.neighbour_residuals(constant, 8)  # every vertex with an earlier neighbour: 0
+    (residuals,) = predictor.neighbour_residuals(constant, [8])  # every vertex with an earlier neighbour: 0
     np.testing.assert_array_equal(residuals[predictor.tick > 0], 0)
     with pytest.raises(ValueError, match="vertex int residuals beyond"):
         predictor.from_neighbour_residuals(np.full((len(V), 3), MAX_MAGNITUDE + 1), 8)
