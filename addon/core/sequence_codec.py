@@ -1527,9 +1527,11 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     eighths = r.unpack("<B")[0] if flags & _SCALED else 8
     if not 1 <= eighths <= MAX_STEP_EIGHTHS or (flags & _SCALED and eighths == 8):
         raise OwvError(f"layer {k} scales its step by {eighths} eighths (1 … {MAX_STEP_EIGHTHS}, 8 unsent)")
-    neighbour_weight = r.unpack("<B")[0] if flags & _POSITIONS and not intra else 0
-    if flags & _POSITIONS and not intra and not 1 <= neighbour_weight <= 8:
-        raise OwvError(f"layer {k} weighs its neighbours' ints by {neighbour_weight} eighths (1 … 8)")
+    neighbour_weight = 0  # the eighths of the neighbours' mean the vertex ints are sent against (0: none)
+    if flags & _POSITIONS and not intra:
+        (neighbour_weight,) = r.unpack("<B")
+        if not 1 <= neighbour_weight <= 8:
+            raise OwvError(f"layer {k} weighs its neighbours' ints by {neighbour_weight} eighths (1 … 8)")
     layer_step = header.step * eighths / 8
     refs = [] if intra else _reference_indices(k, header, model_coded)
     codes = _learned_codes(learned, intra, eighths) if compact else None
