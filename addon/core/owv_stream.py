@@ -9,7 +9,7 @@ import struct
 import zlib
 
 MAGIC = b"OWV\x00"
-VERSION = 18  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
+VERSION = 19  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
 # 5: sequence predictors on smoothed layer differences (SEQH smoothing byte); 6: Huffman-coded triples;
 # 7: MESH connectivity as Edgebreaker symbols; 8: a sequence's MESH without positions (no image layer);
 # 9: MODL chunks carry the trained wavelet network and the rotations' start; 10: quantized predictor coefficients;
@@ -19,8 +19,9 @@ VERSION = 18  # 2: compact MESH chunk, sequence streams; 3: MESH positions acros
 # 15: HNDL may list the edited and the interpolated layers' handles apart; 16: FRAM layers may scale the step (flag 128);
 # 17: a compact FRAM head, inter layers' vertex residuals in codes learned from the layers before,
 # MESH symbols' coding named (Huffman-coded threes) and neighbour walk orders, HNDL lists as Rice-coded gaps;
-# 18: inter layers' vertex ints may be sent against a weighted mean of their earlier neighbours'
-READABLE = (4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18)  # version 4 to 17 streams still decode exactly as they did
+# 18: inter layers' vertex ints may be sent against a weighted mean of their earlier neighbours';
+# 19: those ints in codes learned from the group's earlier blocks of them
+READABLE = tuple(range(4, VERSION + 1))  # version 4 to 18 streams still decode exactly as they did
 MAX_CHUNK = 1 << 30
 
 

@@ -113,6 +113,7 @@ _STEP_SCHEDULES = 16  # the first whose layers may scale the header's step (FRAM
 _NEIGHBOUR_INTS = 18  # the first whose inter layers may send their vertex ints against their neighbours'
 # (flag _POSITIONS and a byte of the weight in eighths; parallelogram.ParallelogramPredictor.neighbour_residuals)
 NEIGHBOUR_WEIGHTS = (3, 4, 5, 6, 7)  # the weights, in eighths, whose entropy estimates the encoder compares
+_LEARNED_AGAINST = 19  # the first whose blocks sent against the neighbours' ints may be in codes learned from such blocks
 
 
 def _dead_zone(x, zone):
@@ -297,6 +298,9 @@ class LearnedCodes:
     escape symbol) and of the nonzero triples' symbols in the vertex residuals of the inter
     layers of its group coded at the same step, each count plus one so that every symbol has
     a code. Encoder and decoder keep the same counts, so a block in these codes sends no table.
+    From version 19 a second set counts the ints sent against the neighbours' apart
+    (:func:`_learned_codes`): cow 30,673 → 30,578 bytes at Draco 8-bit's psnr, cactus 24,339 →
+    24,193 at 10-bit's, under rate control.
 
     A group's residuals keep much the same statistics layer to layer, and a table per block
     cost the elastic cow's at Draco 8-bit's psnr 14 bytes of every 340 (its runs' Rice codes
@@ -952,7 +956,7 @@ class SequenceEncoder:
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
         saved_bits = 0.0
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
-        learned = {}  # the group's LearnedCodes at each step, in eighths
+        learned = {}  # the group's pair of LearnedCodes at each step, in eighths (see _learned_codes)
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
             eighths = schedule[0] if intra else schedule[2 - _group_offset(k, header) % 2]
@@ -1019,7 +1023,7 @@ class SequenceEncoder:
                         else:
                             interpolated += 1
                 if codes is not None:
-                    codes.add(ints)
+                    _count(codes, *ints)
                 saved_bits += saved
                 if give_up_below and k >= 2 and 2 * saved_bits * len(frames) < give_up_below * (k + 1):
                     return None, saved_bits
@@ -1085,8 +1089,9 @@ class SequenceEncoder:
         Candidates are ranked by an entropy estimate, so only the chosen one is packed; an intra
         layer also packs its positions, predicted across the mesh, and keeps them if smaller.
         Returns the payload, the decoded layer, the image ratio (0: none), the bits the image
-        saved and the vertex residual's ints (n, 3), which ``learned`` (:class:`LearnedCodes` or
-        None) may code.
+        saved and the vertex residual's ints (n, 3) with the ints (n, 3) sent against their
+        neighbours' in their place (None: sent as they are); ``learned``: the layer's
+        :func:`_learned_codes` (None: none).
         ``offsets`` (h, 3): the handle offsets a handle prediction was made from; ``fine``: quantize
         at ``KEY_STEP_RATIO · step`` (an inter stream's intra layers); ``smoothed``: the predictor
         combines smoothed references (:func:`_differences`); ``interpolated``: ``offsets`` are
@@ -1110,15 +1115,16 @@ class SequenceEncoder:
                 break
             candidates.append((bits, ratio, (image_step, q, approximation), qv))
         bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
-        vertex_block, weight = _pack_ints(qv.ravel(), learned=learned, last=True), 0
+        plain_codes, against_codes = learned or (None, None)
+        vertex_block, weight, sent = _pack_ints(qv.ravel(), learned=plain_codes, last=True), 0, None
         if not intra and self.positions is not None and NEIGHBOUR_WEIGHTS:  # or against the neighbours'
             estimate, eighths_of_mean, against = min(  # packed only if its estimate promises a gain
                 (_estimated_bits(r), w, r)
                 for w, r in zip(NEIGHBOUR_WEIGHTS, self.positions.neighbour_residuals(qv, NEIGHBOUR_WEIGHTS)))
             if estimate < _estimated_bits(qv):
-                block = _pack_ints(against.ravel(), last=True)
+                block = _pack_ints(against.ravel(), learned=against_codes, last=True)
                 if len(block) + 1 < len(vertex_block):
-                    vertex_block, weight = block, eighths_of_mean
+                    vertex_block, weight, sent = block, eighths_of_mean, against
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
                  | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0) | (_INTERPOLATED if interpolated else 0))
         payload = _layer_head(k, flags, eighths, weight)
@@ -1139,8 +1145,8 @@ class SequenceEncoder:
                 positions = (_layer_head(k, _INTRA | _POSITIONS | (_FINE if fine else 0), eighths)
                              + _pack_ints(self.positions.residuals(q).ravel(), last=True))
                 if len(positions) < len(payload):
-                    return positions, prediction + q * step, 0.0, 0.0, q
-        return payload, decoded, ratio, candidates[0][0] - bits, qv
+                    return positions, prediction + q * step, 0.0, 0.0, (q, None)
+        return payload, decoded, ratio, candidates[0][0] - bits, (qv, sent)
 
 
 def _estimated_bits(values, block=4096):
@@ -1187,11 +1193,21 @@ def _frame_flags(payload, version=owv_stream.VERSION):
 
 def _learned_codes(learned, intra, eighths):
     """The :class:`LearnedCodes` of a layer at ``eighths`` in ``learned`` ({eighths: codes},
-    which an intra layer empties: its group starts afresh), or None for an intra layer."""
+    which an intra layer empties: its group starts afresh), as a pair: the codes of plain
+    vertex-int blocks and (format version 19) of blocks sent against the neighbours' ints; None
+    for an intra layer."""
     if intra:
         learned.clear()
         return None
-    return learned.setdefault(eighths, LearnedCodes())
+    return learned.setdefault(eighths, (LearnedCodes(), LearnedCodes()))
+
+
+def _count(codes, ints, against=None):
+    """Count a layer's vertex ints (n, 3) in its :func:`_learned_codes`, and the ints it sent
+    against its neighbours' (None: none) in the second."""
+    codes[0].add(ints)
+    if against is not None:
+        codes[1].add(against)
 
 
 class TargetOutOfReach(ValueError):
@@ -1504,7 +1520,7 @@ def _positions_predictor(n, faces):
 def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, positions, learned):
     """Layer ``k`` (n, 3) from its FRAM payload in a stream of format ``version``;
     ``positions``: the stream's :func:`_positions_predictor` (None if no layer needs it);
-    ``learned``: the stream's {eighths: LearnedCodes} (format version 17), which the layer updates."""
+    ``learned``: the stream's {eighths: :func:`_learned_codes`} (format version 17), which the layer updates."""
     r = Reader(payload, f"layer {k}")
     compact = version >= _COMPACT_LAYERS
     if compact:
@@ -1580,14 +1596,18 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
             raise OwvError(f"layer {k} has an invalid image quantizer step")
         q = _unpack_ints(r, lay.count, version)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
-    q = _unpack_ints(r, 3 * header.vertices, version, learned=None if neighbour_weight else codes, last=compact)
+    if codes is None or (neighbour_weight and version < _LEARNED_AGAINST):
+        block_codes = None
+    else:
+        block_codes = codes[1 if neighbour_weight else 0]
+    q = against = _unpack_ints(r, 3 * header.vertices, version, learned=block_codes, last=compact)
     if neighbour_weight:
         try:
             q = positions.from_neighbour_residuals(q.reshape(-1, 3), neighbour_weight)
         except ValueError as error:
             raise OwvError(f"layer {k}: {error}") from None
     if codes is not None:
-        codes.add(q)
+        _count(codes, q, against if neighbour_weight else None)
     V += q.reshape(-1, 3) * step
     if r.offset != len(payload):
         raise OwvError(f"layer {k} has {len(payload) - r.offset} trailing bytes")

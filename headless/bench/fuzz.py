@@ -96,8 +96,9 @@ def scaled_stream():
 
 def learned_stream():
     """Eight layers of the 642-vertex sphere twisted twice as fast as :func:`runs_stream`'s, at
-    its step: layers 5 and 7 send their runs of zero triples in codes learned from the layers
-    before them (integer block kind 0x22)."""
+    its step: layers 3, 5 and 7 send their runs of zero triples in codes learned from the layers
+    before them (integer block kind 0x22); layers 3 and 7 send them against their neighbours'
+    (flag 32), in the codes of such blocks (format version 19)."""
     S, F, frames = _twisted_sphere(8, 0.1, 0.035, 0.025)
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
 
@@ -131,9 +132,10 @@ def network_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(np.stack([S] * 4), 1e-4, models=models).data
 
 
-def integer_block_kinds(data):
-    """The kind byte of every integer block of a current-version sequence stream's FRAM chunks, in order."""
-    kinds = []
+def layer_block_kinds(data):
+    """``(flags, the kind byte of each of its integer blocks in order)`` of every FRAM chunk of
+    a current-version sequence stream, in order; the last block is the vertex ints'."""
+    layers = []
     for kind, payload, _ in owv_stream.read_chunks(data):
         if kind != "FRAM":
             continue
@@ -141,12 +143,19 @@ def integer_block_kinds(data):
         (flags,), _ = r.unpack("<B"), r.varint()
         r.take(1 if flags & _SCALED else 0)
         r.take(1 if flags & _POSITIONS and not flags & _INTRA else 0)  # the neighbours' weight
+        kinds = []
         for present, skip in ((not flags & _INTRA, 0), (flags & _HANDLES, 0), (flags & _IMAGE, 4)):
             if present:
                 r.take(skip)
                 kinds.append(r.block()[0])
         kinds.append(r.take(1)[0])  # the vertex residual's, whose length the chunk's end implies
-    return kinds
+        layers.append((flags, kinds))
+    return layers
+
+
+def integer_block_kinds(data):
+    """The kind byte of every integer block of a current-version sequence stream's FRAM chunks, in order."""
+    return [kind for _, kinds in layer_block_kinds(data) for kind in kinds]
 
 
 def reseal(blob):

@@ -14,6 +14,7 @@ from addon.core.mesh_chunk import canonical_faces
 from addon.core.metrics import bbox_diagonal, sequence_errors
 from addon.core.owv_stream import OwvError
 from addon.core.sequence import check_frames, compress_sequence, sequence_encoder
+from headless.bench import fuzz
 from tests.shapes import icosphere
 
 STREAMS = Path(__file__).parent / "streams"  # golden streams (test_stream_compatibility)
@@ -347,6 +348,37 @@ def test_inter_ints_against_their_neighbours_are_sent_only_where_smaller(sphere,
     monkeypatch.setattr(sc, "NEIGHBOUR_WEIGHTS", ())
     plain = encoder.encode(frames, step)
     assert not _neighbour_weights(plain.data) and len(encoded.data) < 0.98 * len(plain.data)
+
+
+def bumps(V, layers=8, seed=1, count=3, width=0.2, height=0.02):
+    """Layers (layers, n, 3) of a sphere with ``count`` bumps at random places, new ones in each
+    layer: residuals smooth along the surface and zero away from the bumps."""
+    rng = np.random.default_rng(seed)
+    frames = [V]
+    for _ in range(layers - 1):
+        centres = rng.normal(size=(count, 3))
+        centres /= np.linalg.norm(centres, axis=1, keepdims=True)
+        squared = ((V[:, None] - centres[None]) ** 2).sum(axis=2)
+        frames.append(V * (1 + height * np.exp(-squared / width ** 2).sum(axis=1))[:, None])
+    return np.stack(frames)
+
+
+def test_ints_against_the_neighbours_take_codes_learned_from_such_ints(sphere, encoder, monkeypatch):
+    """Format 19: layers sending their ints against their neighbours' may send them in codes
+    counted over the group's earlier such ints; the stream is shorter than with those codes
+    never learned, and a version 18 decoder does not know them."""
+    frames, step = bumps(sphere[0]), 3e-4
+    encoded = encoder.encode(frames, step)
+    np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
+    learned_against = [k for k, (flags, kinds) in enumerate(fuzz.layer_block_kinds(encoded.data))
+                       if flags & sc._POSITIONS and not flags & sc._INTRA and kinds[-1] == sc._LEARNED_RUNS]
+    assert learned_against == [2, 4, 6, 7]
+    relabelled = encoded.data[:4] + (18).to_bytes(2, "little") + encoded.data[6:]
+    with pytest.raises(OwvError, match="unknown kind 34"):
+        sc.decode_sequence(relabelled)
+    monkeypatch.setattr(sc, "_count", lambda codes, ints, against=None: codes[0].add(ints))  # as in version 18
+    unlearned = encoder.encode(frames, step)
+    assert len(encoded.data) < len(unlearned.data)  # measured: 4,817 against 4,860 bytes
 
 
 @pytest.mark.parametrize("weight", [0, 9])
@@ -788,8 +820,9 @@ def test_learned_codes_restart_at_each_intra_layer(sphere, encoder):
     np.testing.assert_array_equal(sc.decode_sequence(grouped.data).frames, grouped.decoded)
     learned = {}
     codes = sc._learned_codes(learned, False, 8)
-    codes.add(sparse_triples(30, 0.5, 20))
+    sc._count(codes, sparse_triples(30, 0.5, 20))
     assert sc._learned_codes(learned, False, 8) is codes and sc._learned_codes(learned, False, 10) is not codes
+    assert codes[0].runs.sum() and not codes[1].runs.sum()  # ints sent as they are count in the first codes only
     assert sc._learned_codes(learned, True, 8) is None and not learned  # an intra layer: the group starts afresh
 
 

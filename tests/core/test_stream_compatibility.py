@@ -1,6 +1,6 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format versions 4 to 16 and are never rewritten to
+The files in ``streams/`` were written at format versions 4 to 19 and are never rewritten to
 make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
 steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
 decoder's arithmetic changed, and streams users already have would decode differently. Only a
@@ -19,13 +19,14 @@ from addon.core.geometry_image import bake_geometry_image
 from addon.core.octahedral import sphere_to_square
 from addon.core.sequence import sequence_encoder
 from tests.conftest import data_path
-from tests.core.test_sequence_codec import bent_caps, wobble
+from tests.core.test_sequence_codec import bent_caps, bumps, wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12", 13: "_v13", 14: "_v14", 15: "_v15", 16: "_v16", 17: "_v17", 18: "_v18"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12", 13: "_v13", 14: "_v14", 15: "_v15", 16: "_v16", 17: "_v17", 18: "_v18", 19: "_v19"}  # the version 4 files kept their first names
 MODELLED = [version for version in owv_stream.READABLE if version >= 9]  # MODL chunks carry the network
 POSITIONED = [version for version in owv_stream.READABLE if version >= 11]  # intra layers as predicted positions
+BUMPY = [version for version in owv_stream.READABLE if version >= 19]  # ints against the neighbours' in learned codes
 
 
 def still(version):
@@ -44,6 +45,10 @@ def positioned(version):
     return HERE / f"knight_33{SUFFIX[version]}.owv"
 
 
+def bumpy(version):
+    return HERE / f"bumps_33{SUFFIX[version]}.owv"
+
+
 # FRAM flags of the golden sequence streams: intra at the fine step (9); handles and an image
 # layer (6), on smoothed references (22); linear only (0), on smoothed references (16). In the
 # version 6 stream layer 1's vertex residuals are a block of Huffman-coded triples; the version
@@ -57,16 +62,20 @@ def positioned(version):
 # the version 16 knight's layers scale the step (128: its intra layer at 16 eighths, the others at 10 and 6);
 # the version 17 streams have compact FRAM heads, and the knight's layer 6 sends its vertex residuals in
 # codes learned from layer 4 (as in version 18); in the version 18 streams some inter layers send their
-# vertex residuals against their neighbours' (32: the wobble's layers 1-4, the knight's 1 and 2).
+# vertex residuals against their neighbours' (32: the wobble's layers 1-4, the knight's 1 and 2), as in version
+# 19, whose bumps stream sends some of those ints in codes learned from the layers before.
 MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
                 8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16], 11: [9, 4, 20, 16, 16],
                 12: [9, 4, 84, 84, 84], 13: [9, 4, 84, 84, 84], 14: [9, 4, 84, 84, 84],
                 15: [9, 4, 84, 84, 84], 16: [9, 4, 84, 84, 84], 17: [9, 4, 84, 84, 84],
-                18: [9, 36, 52, 116, 48]}
+                18: [9, 36, 52, 116, 48], 19: [9, 36, 52, 116, 48]}
 POSITIONED_FLAGS = {11: [41, 0, 16, 16, 16], 12: [41, 68, 16, 16, 16], 13: [41, 68, 16, 16, 16], 14: [41, 68, 16, 84, 0],
                     15: [41, 68, 16, 84, 16], 16: [169, 196, 212, 144, 212],
                     17: [169, 128, 212, 128, 212, 144, 144],
-                    18: [169, 160, 244, 128, 212, 144, 144]}  # 32: intra positions, or inter ints on neighbours'; 68: interpolated
+                    18: [169, 160, 244, 128, 212, 144, 144],
+                    19: [169, 160, 244, 128, 212, 144, 144]}  # 32: intra positions, or inter ints on neighbours'; 68: interpolated
+# The layers of the bumps stream (version 19) whose ints, sent against their neighbours', are in learned codes
+BUMPY_IN_LEARNED_CODES = {19: {2, 4, 6, 7}}
 
 
 def _decoded_still(data):
@@ -126,6 +135,20 @@ def test_a_sequence_stream_with_predicted_positions_decodes_as_it_did(version):
     assert flags == POSITIONED_FLAGS[version]  # the intra layer's positions predicted across the mesh (32)
 
 
+@pytest.mark.parametrize("version", BUMPY)
+def test_a_sequence_stream_with_ints_against_the_neighbours_in_learned_codes_decodes_as_it_did(version, monkeypatch):
+    data = bumpy(version).read_bytes()
+    in_learned_codes = []
+    unpack = sequence_codec._unpack_learned
+    monkeypatch.setattr(sequence_codec, "_unpack_learned", lambda blob, count, what, *rest: (
+        in_learned_codes.append(int(what.split()[1])), unpack(blob, count, what, *rest))[1])
+    decoded = sequence_codec.decode_sequence(data)
+    np.testing.assert_allclose(decoded.frames, np.load(f"{bumpy(version)}.npz")["frames"], rtol=0, atol=1e-9)
+    flags = [sequence_codec._frame_flags(payload, version) for kind, payload, _ in owv_stream.read_chunks(data) if kind == "FRAM"]
+    against = {k for k, f in enumerate(flags) if f & 32 and not f & 1}
+    assert against & set(in_learned_codes) == BUMPY_IN_LEARNED_CODES[version]
+
+
 @pytest.mark.parametrize("relabelled, reason", [(5, "integer block of unknown kind 32"),
                                                 (6, "unknown vertex order kind 2"), (7, "unknown position kind 2"),
                                                 (10, "layer 0 has flags 41"), (11, "layer 2 has flags 84"),
@@ -134,13 +157,14 @@ def test_a_sequence_stream_with_predicted_positions_decodes_as_it_did(version):
                                                 (14, "handles chunk has 79 trailing bytes"),
                                                 (15, "layer 0 has flags 169"),
                                                 (16, "mesh chunk is too short"),
-                                                (17, "layer 1 has flags 36")])
+                                                (17, "layer 1 has flags 36"),
+                                                (18, "integer block of unknown kind 34")])
 def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_came_later(relabelled, reason):
     # Huffman blocks came with 6, walked meshes with 7, bare ones with 8, predicted positions
     # with 11, interpolated handle offsets with 12, blocks of runs with 13, varint block lengths with 14,
     # handles by kind with 15, scaled steps with 16, coded Edgebreaker symbols and compact FRAM heads with 17,
-    # inter ints against their neighbours' with 18
-    source = (positioned if relabelled in (10, 12, 15) else moving)(relabelled + 1).read_bytes()
+    # inter ints against their neighbours' with 18, those ints in learned codes with 19
+    source = {10: positioned, 12: positioned, 15: positioned, 18: bumpy}.get(relabelled, moving)(relabelled + 1).read_bytes()
     data = source[:4] + relabelled.to_bytes(2, "little") + source[6:]  # the CRCs do not cover the version
     with pytest.raises(owv_stream.OwvError, match=reason):
         sequence_codec.decode_sequence(data)
@@ -183,6 +207,13 @@ def _write():
                                                               schedule=(16, 10, 6)).data  # from 16: scaled steps
     POSITIONED.write_bytes(knight)
     np.savez_compressed(f"{POSITIONED}.npz", frames=sequence_codec.decode_sequence(knight).frames)
+    if version >= 19:
+        V, F = icosphere(3)
+        bumped = sequence_encoder(V, F, V / np.linalg.norm(V, axis=1, keepdims=True), len(V), size=33).encode(
+            bumps(V), 3e-4).data
+        bumpy(version).write_bytes(bumped)
+        np.savez_compressed(f"{bumpy(version)}.npz", frames=sequence_codec.decode_sequence(bumped).frames)
+        print(f"wrote {bumpy(version)} ({len(bumped)} bytes)", file=sys.stderr)
     print(f"wrote {STILL} ({len(data)} bytes), {MOVING} ({len(encoded.data)} bytes), {MODELLED} "
           f"({len(pulled)} bytes) and {POSITIONED} ({len(knight)} bytes)", file=sys.stderr)
 

@@ -137,6 +137,8 @@ def test_the_unmutated_streams_decode():
     assert fuzz.integer_block_kinds(stream("runs")).count(sequence_codec._RUNS) >= 2
     assert len(decode_sequence(stream("runs")).frames) == 4
     assert fuzz.integer_block_kinds(stream("learned")).count(sequence_codec._LEARNED_RUNS) >= 2
+    assert any(flags & sequence_codec._POSITIONS and kinds[-1] == sequence_codec._LEARNED_RUNS
+               for flags, kinds in fuzz.layer_block_kinds(stream("learned")))  # against the neighbours' too
     assert len(decode_sequence(stream("learned")).frames) == 8
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("network"))].count("MODL") == 3
     assert len(decode_sequence(stream("network")).frames) == 4
