@@ -1,5 +1,5 @@
 """Integer vertex positions predicted from their decoded neighbours, for an intra layer, and an
-inter layer's vertex residual ints predicted from their neighbours' (format version 18).
+inter layer's vertex residual ints predicted from their neighbours' (format versions 18 and 19).
 
 A mesh's positions are smooth along the surface, so a position quantized to integers is sent as
 its difference to a prediction from positions already decoded (format version 11; Touma and
@@ -17,13 +17,18 @@ What a temporal prediction misses is smooth along the surface too: at gltfpack's
 elastic cow's vertex residual ints correlate with their neighbours' mean at 0.53–0.83. The same
 ticks give an inter layer's ints as their difference to ``w/8`` of the rounded mean of the
 neighbours decoded at earlier ticks (2.44 of them on average): the cow's stream at that psnr
-takes 149,994 bytes instead of 159,363. Every neighbour (a second pass over an independent set)
-would save 0.6 % more; a parallelogram would add three neighbours' noise instead of averaging it.
+takes 149,994 bytes instead of 159,363 (format version 18). From version 19 "earlier" is by
+colour instead (:func:`coloured_means`): the ticks are the classes of a greedy colouring, so every
+edge has an earlier end (three earlier neighbours a vertex on average, 22 % of the vertices
+none) and the decoder takes 6 ticks instead of the 61 levels' on the cow. Rate control on the
+cow at 53.7 / 65.8 / 79.8 dB: 30,578 → 30,543, 74,647 → 73,706 and 149,994 → 148,526 bytes; the
+cactus at 55.4 / 67.5 dB 15,120 → 14,912 and 24,193 → 24,234. A parallelogram would add three
+neighbours' noise instead of averaging it.
 """
 
 import numpy as np
 
-from .topology import graph_levels, opposite_corners, vertex_adjacency
+from .topology import graph_levels, greedy_colouring, opposite_corners, vertex_adjacency
 
 MAX_MAGNITUDE = 2 ** 36  # |position| and |residual|: sums over 2²² neighbours of 3 of them stay in int64
 
@@ -50,10 +55,8 @@ class ParallelogramPredictor:
         has_parallelogram = np.bincount(v[closes], minlength=n) > 0
         mean = (self.tick[j] < self.tick[i]) & ~has_parallelogram[i]
         self.neighbours = _Links(i[mean], j[mean][:, None], self.tick)
-        earlier = self.tick[j] < self.tick[i]
-        self.earlier = _Links(i[earlier], j[earlier][:, None], self.tick)
-        self.order = np.argsort(self.tick, kind="stable")
-        self.tick_ends = np.searchsorted(self.tick[self.order], np.arange(self.tick.max(initial=0) + 1), "right")
+        self.earlier = NeighbourMeans(graph, self.tick)  # format version 18's
+        self._ticks = _Ticks(self.tick)
 
     def _add_predictions(self, q, target, ticks=None):
         """Add to ``target`` (n, 3) the prediction from ``q`` of every vertex of ``ticks`` (a
@@ -70,12 +73,23 @@ class ParallelogramPredictor:
     def positions(self, residuals):
         """Inverse of :meth:`residuals`, tick by tick; ValueError if a position would pass
         ``MAX_MAGNITUDE`` (only a hostile stream's residuals get there)."""
-        return self._undo(residuals, self._add_predictions, "position")
+        return self._ticks.undo(residuals, self._add_predictions, "position")
 
-    def neighbour_residuals(self, q, weights):
+
+class NeighbourMeans:
+    """An inter layer's vertex ints against ``w``/8 of the rounded mean of each vertex's
+    neighbours in ``graph`` (n × n adjacency) of an earlier ``tick`` (n,)."""
+
+    def __init__(self, graph, tick):
+        i, j = np.repeat(np.arange(graph.shape[0]), np.diff(graph.indptr)), graph.indices
+        earlier = tick[j] < tick[i]
+        self.links = _Links(i[earlier], j[earlier][:, None], tick)
+        self._ticks = _Ticks(tick)
+
+    def residuals(self, q, weights):
         """For each ``w`` of ``weights`` (eighths), ``q`` (n, 3) int64 minus ``w``/8 of the
         rounded mean of its earlier neighbours': a list of (n, 3)."""
-        vertices, total, count = _link_sums(self.earlier, lambda ends: q[ends[:, 0]])
+        vertices, total, count = _link_sums(self.links, lambda ends: q[ends[:, 0]])
         residuals = []
         for eighths in weights:
             residual = q.copy()
@@ -83,16 +97,37 @@ class ParallelogramPredictor:
             residuals.append(residual)
         return residuals
 
-    def from_neighbour_residuals(self, residuals, eighths):
-        """Inverse of :meth:`neighbour_residuals`, tick by tick (ValueError as :meth:`positions`)."""
-        return self._undo(residuals, lambda q, target, ticks: _add_means(
-            self.earlier, lambda ends: q[ends[:, 0]], target, eighths, ticks), "vertex int")
+    def undo(self, residuals, eighths):
+        """Inverse of :meth:`residuals`, tick by tick (ValueError as
+        :meth:`ParallelogramPredictor.positions`)."""
+        return self._ticks.undo(residuals, lambda q, target, ticks: _add_means(
+            self.links, lambda ends: q[ends[:, 0]], target, eighths, ticks), "vertex int")
 
-    def _undo(self, residuals, add_predictions, what):
+
+def coloured_means(n, F, max_rounds):
+    """The :class:`NeighbourMeans` of format version 19, whose ticks are the colours of
+    :func:`topology.greedy_colouring` of ``F`` (m, 3) over ``n`` vertices; None if the
+    colouring takes more than ``max_rounds`` rounds."""
+    graph = vertex_adjacency(n, np.asarray(F, dtype=np.int64).reshape(-1, 3))
+    colour = greedy_colouring(graph, max_rounds)
+    return None if colour is None else NeighbourMeans(graph, colour)
+
+
+class _Ticks:
+    """The vertices in order of their ``tick`` (n,), to undo a prediction tick by tick."""
+
+    def __init__(self, tick):
+        self.order = np.argsort(tick, kind="stable")
+        self.ends = np.searchsorted(tick[self.order], np.arange(tick.max(initial=0) + 1), "right")
+
+    def undo(self, residuals, add_predictions, what):
+        """``residuals`` (n, 3) plus their predictions, each tick's from the ticks before it:
+        ``add_predictions(q, target, ticks)`` adds to ``target`` the prediction from ``q`` of
+        the vertices of ``ticks`` (a slice). ValueError past ``MAX_MAGNITUDE``."""
         if len(residuals) and np.abs(residuals).max() > MAX_MAGNITUDE:
             raise ValueError(f"{what} residuals beyond ±{MAX_MAGNITUDE}")
         q = residuals.copy()
-        for tick, (start, end) in enumerate(zip(self.tick_ends[:-1], self.tick_ends[1:]), start=1):
+        for tick, (start, end) in enumerate(zip(self.ends[:-1], self.ends[1:]), start=1):
             add_predictions(q, q, slice(tick, tick + 1))
             if end > start and np.abs(q[self.order[start:end]]).max() > MAX_MAGNITUDE:
                 raise ValueError(f"{what}s beyond ±{MAX_MAGNITUDE}")

@@ -58,7 +58,7 @@ from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
-from .parallelogram import MAX_MAGNITUDE, ParallelogramPredictor
+from .parallelogram import MAX_MAGNITUDE, ParallelogramPredictor, coloured_means
 from .threads import in_background
 from .topology import vertex_adjacency
 from .wavelet_network import farthest_points
@@ -111,9 +111,10 @@ _HALF_STEP_INTERPOLATION = 13  # the first whose interpolated offsets are in INT
 _HANDLES_BY_KIND = 15  # the first whose HNDL chunk may list edited and interpolated layers' handles apart
 _STEP_SCHEDULES = 16  # the first whose layers may scale the header's step (FRAM flag 128 and a byte of eighths)
 _NEIGHBOUR_INTS = 18  # the first whose inter layers may send their vertex ints against their neighbours'
-# (flag _POSITIONS and a byte of the weight in eighths; parallelogram.ParallelogramPredictor.neighbour_residuals)
+# (flag _POSITIONS and a byte of the weight in eighths; parallelogram.NeighbourMeans)
 NEIGHBOUR_WEIGHTS = (3, 4, 5, 6, 7)  # the weights, in eighths, whose entropy estimates the encoder compares
 _LEARNED_AGAINST = 19  # the first whose blocks sent against the neighbours' ints may be in codes learned from such blocks
+_COLOURED_NEIGHBOURS = 19  # the first whose "earlier" neighbours are by colour (parallelogram.coloured_means), not level
 
 
 def _dead_zone(x, zone):
@@ -835,6 +836,7 @@ class SequenceEncoder:
         self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
         self.positions = _positions_predictor(len(uv), self.faces)  # None: too many levels to decode
+        self.neighbours = _neighbour_means(len(uv), self.faces)  # None: a colouring too long to decode
         self.size = size
         self._trained = {}  # (deformation, its rest layer's bytes) → (start, network); rate control re-encodes
         self._handle_frames, self._handle_sets = None, {}  # the last frames' digest, and their handle_sets by share
@@ -1117,10 +1119,10 @@ class SequenceEncoder:
         bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
         plain_codes, against_codes = learned or (None, None)
         vertex_block, weight, sent = _pack_ints(qv.ravel(), learned=plain_codes, last=True), 0, None
-        if not intra and self.positions is not None and NEIGHBOUR_WEIGHTS:  # or against the neighbours'
+        if not intra and self.neighbours is not None and NEIGHBOUR_WEIGHTS:  # or against the neighbours'
             estimate, eighths_of_mean, against = min(  # packed only if its estimate promises a gain
                 (_estimated_bits(r), w, r)
-                for w, r in zip(NEIGHBOUR_WEIGHTS, self.positions.neighbour_residuals(qv, NEIGHBOUR_WEIGHTS)))
+                for w, r in zip(NEIGHBOUR_WEIGHTS, self.neighbours.residuals(qv, NEIGHBOUR_WEIGHTS)))
             if estimate < _estimated_bits(qv):
                 block = _pack_ints(against.ravel(), learned=against_codes, last=True)
                 if len(block) + 1 < len(vertex_block):
@@ -1430,13 +1432,21 @@ def decode_sequence(data, progress=None):
     if too_costly:
         raise OwvError(too_costly)
     R = readback_matrix_uv(uv, header.size) if uv is not None else None  # None: no layer has an image part
-    positions = None
-    if version >= _PREDICTED_POSITIONS and any(kind == "FRAM" and _frame_flags(payload, version) & _POSITIONS
-                                               for kind, payload, _ in frame_chunks):
+    flagged = [bool(_frame_flags(payload, version) & _INTRA) for kind, payload, _ in frame_chunks  # flag 32: intra?
+               if kind == "FRAM" and _frame_flags(payload, version) & _POSITIONS] if version >= _PREDICTED_POSITIONS else []
+    coloured = version >= _COLOURED_NEIGHBOURS
+    positions = neighbours = None  # the predictors of flag 32 on intra layers, and on inter ones
+    if any(intra or not coloured for intra in flagged):
         positions = _positions_predictor(n, faces)
         if positions is None:
             raise OwvError(f"sequence stream predicts positions over more than {mesh_chunk.max_levels(n)} "
                            "breadth-first levels of its mesh")
+        neighbours = positions.earlier
+    if coloured and not all(flagged):
+        neighbours = _neighbour_means(n, faces)
+        if neighbours is None:
+            raise OwvError(f"sequence stream predicts vertex ints over a colouring of its mesh that takes more "
+                           f"than {mesh_chunk.max_levels(n)} rounds")
     smoother = _Smoother(faces, n, header.smoothing) if header.smoothing and header.mode == "inter" else None
     frames = np.empty((len(frame_chunks), n, 3))
     deformers = {}
@@ -1453,7 +1463,7 @@ def decode_sequence(data, progress=None):
         else:
             with np.errstate(over="ignore", invalid="ignore"):  # overflowing layers are refused inside
                 frames[k] = _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother,
-                                          version, positions, learned)
+                                          version, (positions, neighbours), learned)
         if progress:
             progress((k + 1) / len(frame_chunks), f"layer {k + 1} of {len(frame_chunks)}")
     return DecodedSequence(header, frames, faces, uv)
@@ -1517,9 +1527,16 @@ def _positions_predictor(n, faces):
     return predictor if predictor.levels <= mesh_chunk.max_levels(n) else None
 
 
-def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, positions, learned):
+def _neighbour_means(n, faces):
+    """The :class:`parallelogram.NeighbourMeans` of inter layers' ints (format version 19), or
+    None for a mesh whose colouring takes more rounds than a decoder walks levels."""
+    return coloured_means(n, faces, mesh_chunk.max_levels(n))
+
+
+def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, flagged, learned):
     """Layer ``k`` (n, 3) from its FRAM payload in a stream of format ``version``;
-    ``positions``: the stream's :func:`_positions_predictor` (None if no layer needs it);
+    ``flagged``: the predictors of flag 32, the stream's :func:`_positions_predictor` for intra
+    layers and its :class:`parallelogram.NeighbourMeans` for inter ones (None if no layer needs it);
     ``learned``: the stream's {eighths: :func:`_learned_codes`} (format version 17), which the layer updates."""
     r = Reader(payload, f"layer {k}")
     compact = version >= _COMPACT_LAYERS
@@ -1569,7 +1586,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     step = layer_step * (KEY_STEP_RATIO if flags & _FINE else 1)
     if flags & _POSITIONS and intra:
         try:
-            q = positions.positions(_unpack_ints(r, 3 * header.vertices, version, last=compact).reshape(-1, 3))
+            q = flagged[0].positions(_unpack_ints(r, 3 * header.vertices, version, last=compact).reshape(-1, 3))
         except ValueError as error:
             raise OwvError(f"layer {k}: {error}") from None
         if r.offset != len(payload):
@@ -1603,7 +1620,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     q = against = _unpack_ints(r, 3 * header.vertices, version, learned=block_codes, last=compact)
     if neighbour_weight:
         try:
-            q = positions.from_neighbour_residuals(q.reshape(-1, 3), neighbour_weight)
+            q = flagged[1].undo(q.reshape(-1, 3), neighbour_weight)
         except ValueError as error:
             raise OwvError(f"layer {k}: {error}") from None
     if codes is not None:

@@ -196,3 +196,62 @@ def vertex_fan_counts(n, F, table=None):
     _, corner_fan = connected_components(A, directed=False)
     pairs = np.unique(corner_vertex * (3 * m) + corner_fan)
     return np.bincount(pairs // (3 * m), minlength=n).astype(np.int64)
+
+
+def _mixed(v):
+    """A fixed bijection of int64 indices (n,) onto uint64 (splitmix64's finalizer): a tie-break
+    with no pattern along the vertex order."""
+    x = np.asarray(v, dtype=np.uint64)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+def greedy_colouring(graph, max_rounds=None):
+    """Colours (n,) of the vertices of ``graph`` (n × n sparse, symmetric, no diagonal) such
+    that no edge joins two of one colour: each vertex in turn, by degree (highest first), then
+    by :func:`_mixed` of its index, takes the smallest colour none of its neighbours before it
+    took. Computed in rounds (Jones and Plassmann): a round colours every vertex whose
+    neighbours before it are coloured, which gives the same colours as that one-by-one order.
+    None if that takes more than ``max_rounds`` rounds (a hostile mesh can make a long chain
+    of vertices each before the next; real meshes take a dozen or two)."""
+    graph = sp.csr_matrix(graph)
+    n = graph.shape[0]
+    degree = np.diff(graph.indptr)
+    rank = np.empty(n, dtype=np.int64)
+    rank[np.lexsort((_mixed(np.arange(n)), -degree))] = np.arange(n)  # the one-by-one order
+    i, j = np.repeat(np.arange(n), degree), graph.indices.astype(np.int64)
+    before = rank[j] < rank[i]  # edge i–j where j comes before i
+    waiting = np.bincount(i[before], minlength=n)  # neighbours before each vertex not yet coloured
+    later = sp.csr_matrix((np.ones(int(before.sum()), dtype=np.int64), (j[before], i[before])), shape=(n, n))
+    colour = np.full(n, -1, dtype=np.int64)
+    ready = np.flatnonzero(waiting == 0)
+    rounds = 0
+    while len(ready):
+        rounds += 1
+        if max_rounds is not None and rounds > max_rounds:
+            return None
+        colour[ready] = _smallest_free_colours(graph, ready, colour)
+        waiting -= np.bincount(later[ready].indices, minlength=n)
+        waiting[ready] = -1
+        ready = np.flatnonzero(waiting == 0)
+    return colour
+
+
+def _smallest_free_colours(graph, vertices, colour):
+    """For each of ``vertices`` (r,), the smallest colour ≥ 0 none of its coloured neighbours
+    has (``colour`` (n,): −1 for none yet)."""
+    rows = graph[vertices]
+    owner = np.repeat(np.arange(len(vertices)), np.diff(rows.indptr))
+    taken = colour[rows.indices]
+    owner, taken = owner[taken >= 0], taken[taken >= 0]
+    width = int(taken.max(initial=0)) + 1
+    pairs = np.unique(owner * width + taken)  # each vertex's distinct colours, sorted by vertex, then colour
+    owner, taken = pairs // width, pairs % width
+    start = np.searchsorted(owner, np.arange(len(vertices)))
+    place = np.arange(len(owner)) - start[owner]  # each taken colour's rank among its vertex's
+    free = np.diff(np.append(start, len(owner)))  # no gap: the count of distinct colours taken
+    gaps = np.flatnonzero(taken != place)
+    first_gap = np.unique(owner[gaps], return_index=True)
+    free[first_gap[0]] = place[gaps[first_gap[1]]]
+    return free

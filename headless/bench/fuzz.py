@@ -96,9 +96,9 @@ def scaled_stream():
 
 def learned_stream():
     """Eight layers of the 642-vertex sphere twisted twice as fast as :func:`runs_stream`'s, at
-    its step: layers 3, 5 and 7 send their runs of zero triples in codes learned from the layers
-    before them (integer block kind 0x22); layers 3 and 7 send them against their neighbours'
-    (flag 32), in the codes of such blocks (format version 19)."""
+    its step: layers 5 and 7 send their runs of zero triples in codes learned from the layers
+    before them (integer block kind 0x22); layer 5 sends them against its neighbours' (flag 32),
+    in the codes of such blocks (format version 19)."""
     S, F, frames = _twisted_sphere(8, 0.1, 0.035, 0.025)
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
 
@@ -116,8 +116,8 @@ def positions_stream():
 
 def interpolated_stream():
     """Five layers of the 642-vertex sphere squashed and twisted a little more each time, with
-    10 % handles: layer 3 interpolates its handle offsets (flag 64), layers 1 and 2 are edited,
-    and layers 1–4 send their vertex ints against their neighbours' (flag 32)."""
+    10 % handles: layer 2 interpolates its handle offsets (flag 64), layer 1 is edited, and
+    layers 1–4 send their vertex ints against their neighbours' (flag 32)."""
     S, F, frames = _twisted_sphere(5, 0.15, 0.05, 0.04)
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 3e-4, handle_fraction=0.1).data
 

@@ -185,6 +185,18 @@ def test_a_mesh_with_too_many_levels_codes_its_intra_layers_as_before(knight, mo
         sc.decode_sequence(data)
 
 
+def test_a_mesh_whose_colouring_takes_too_many_rounds_sends_its_inter_ints_as_they_are(sphere, monkeypatch):
+    V, F, S = sphere
+    data = (Path(__file__).parent / "streams" / f"bumps_33_v{owv_stream.VERSION}.owv").read_bytes()
+    assert _neighbour_weights(data)
+    monkeypatch.setattr(mesh_chunk, "max_levels", lambda n: 2)  # the sphere's colouring takes more rounds
+    encoded = sequence_encoder(V, F, S, len(V), size=33).encode(bumps(V), 3e-4)
+    assert not _neighbour_weights(encoded.data)
+    np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
+    with pytest.raises(OwvError, match="colouring of its mesh that takes more than 2 rounds"):
+        sc.decode_sequence(data)
+
+
 @pytest.mark.parametrize("passes", [0, 2])
 def test_prediction_is_its_design_columns_times_the_coefficients(passes):
     V, F = icosphere(1)
@@ -378,7 +390,7 @@ def test_ints_against_the_neighbours_take_codes_learned_from_such_ints(sphere, e
         sc.decode_sequence(relabelled)
     monkeypatch.setattr(sc, "_count", lambda codes, ints, against=None: codes[0].add(ints))  # as in version 18
     unlearned = encoder.encode(frames, step)
-    assert len(encoded.data) < len(unlearned.data)  # measured: 4,817 against 4,860 bytes
+    assert len(encoded.data) < len(unlearned.data)  # measured: 4,868 against 4,923 bytes
 
 
 @pytest.mark.parametrize("weight", [0, 9])

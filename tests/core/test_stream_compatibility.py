@@ -63,12 +63,13 @@ def bumpy(version):
 # the version 17 streams have compact FRAM heads, and the knight's layer 6 sends its vertex residuals in
 # codes learned from layer 4 (as in version 18); in the version 18 streams some inter layers send their
 # vertex residuals against their neighbours' (32: the wobble's layers 1-4, the knight's 1 and 2), as in version
-# 19, whose bumps stream sends some of those ints in codes learned from the layers before.
+# 19 (its neighbours earlier by colour, not level), whose bumps stream sends some of those ints in codes learned
+# from the layers before.
 MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
                 8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16], 11: [9, 4, 20, 16, 16],
                 12: [9, 4, 84, 84, 84], 13: [9, 4, 84, 84, 84], 14: [9, 4, 84, 84, 84],
                 15: [9, 4, 84, 84, 84], 16: [9, 4, 84, 84, 84], 17: [9, 4, 84, 84, 84],
-                18: [9, 36, 52, 116, 48], 19: [9, 36, 52, 116, 48]}
+                18: [9, 36, 52, 116, 48], 19: [9, 36, 116, 48, 48]}
 POSITIONED_FLAGS = {11: [41, 0, 16, 16, 16], 12: [41, 68, 16, 16, 16], 13: [41, 68, 16, 16, 16], 14: [41, 68, 16, 84, 0],
                     15: [41, 68, 16, 84, 16], 16: [169, 196, 212, 144, 212],
                     17: [169, 128, 212, 128, 212, 144, 144],

@@ -146,6 +146,6 @@ def test_the_unmutated_streams_decode():
     assert chunks[1][1][9] == 3 and chunks[2][1][0] & sequence_codec._POSITIONS  # Lehmer order, predicted positions
     assert len(decode_sequence(stream("positions")).frames) == 4
     flags = [body[0] for kind, body, _ in owv_stream.read_chunks(stream("interpolated")) if kind == "FRAM"]
-    assert flags[1] & sequence_codec._HANDLES and flags[3] & sequence_codec._INTERPOLATED
+    assert flags[1] & sequence_codec._HANDLES and flags[2] & sequence_codec._INTERPOLATED
     assert [f & sequence_codec._POSITIONS for f in flags] == [0, 32, 32, 32, 32]  # ints on their neighbours'
     assert len(decode_sequence(stream("interpolated")).frames) == 5
