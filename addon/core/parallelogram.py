@@ -19,8 +19,8 @@ ticks give an inter layer's ints as their difference to ``w/8`` of the rounded m
 neighbours decoded at earlier ticks (2.44 of them on average): the cow's stream at that psnr
 takes 149,994 bytes instead of 159,363 (format version 18). From version 19 "earlier" is by
 colour instead (:func:`coloured_means`): the ticks are the classes of a greedy colouring, so every
-edge has an earlier end (three earlier neighbours a vertex on average, 22 % of the vertices
-none) and the decoder takes 6 ticks instead of the 61 levels' on the cow. Rate control on the
+edge has an earlier end (three earlier neighbours a vertex on average, 21 % of the cow's
+vertices none) and the decoder takes 6 ticks instead of the 61 levels' on the cow. Rate control on the
 cow at 53.7 / 65.8 / 79.8 dB: 30,578 → 30,543, 74,647 → 73,706 and 149,994 → 148,526 bytes; the
 cactus at 55.4 / 67.5 dB 15,120 → 14,912 and 24,193 → 24,234. A parallelogram would add three
 neighbours' noise instead of averaging it.
@@ -55,7 +55,6 @@ class ParallelogramPredictor:
         has_parallelogram = np.bincount(v[closes], minlength=n) > 0
         mean = (self.tick[j] < self.tick[i]) & ~has_parallelogram[i]
         self.neighbours = _Links(i[mean], j[mean][:, None], self.tick)
-        self.earlier = NeighbourMeans(graph, self.tick)  # format version 18's
         self._ticks = _Ticks(self.tick)
 
     def _add_predictions(self, q, target, ticks=None):
@@ -78,7 +77,8 @@ class ParallelogramPredictor:
 
 class NeighbourMeans:
     """An inter layer's vertex ints against ``w``/8 of the rounded mean of each vertex's
-    neighbours in ``graph`` (n × n adjacency) of an earlier ``tick`` (n,)."""
+    neighbours in ``graph`` (n × n adjacency) of an earlier ``tick`` (n,): in format version
+    18 the ticks of :class:`ParallelogramPredictor`, from 19 :func:`coloured_means`'."""
 
     def __init__(self, graph, tick):
         i, j = np.repeat(np.arange(graph.shape[0]), np.diff(graph.indptr)), graph.indices

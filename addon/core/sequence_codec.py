@@ -58,7 +58,7 @@ from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
-from .parallelogram import MAX_MAGNITUDE, ParallelogramPredictor, coloured_means
+from .parallelogram import MAX_MAGNITUDE, NeighbourMeans, ParallelogramPredictor, coloured_means
 from .threads import in_background
 from .topology import vertex_adjacency
 from .wavelet_network import farthest_points
@@ -1441,7 +1441,7 @@ def decode_sequence(data, progress=None):
         if positions is None:
             raise OwvError(f"sequence stream predicts positions over more than {mesh_chunk.max_levels(n)} "
                            "breadth-first levels of its mesh")
-        neighbours = positions.earlier
+        neighbours = NeighbourMeans(vertex_adjacency(n, faces), positions.tick)  # version 18's, by level
     if coloured and not all(flagged):
         neighbours = _neighbour_means(n, faces)
         if neighbours is None:

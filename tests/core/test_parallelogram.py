@@ -3,7 +3,7 @@ import pytest
 import scipy.sparse as sp
 
 from addon.core.mesh_files import read_off
-from addon.core.parallelogram import MAX_MAGNITUDE, ParallelogramPredictor, coloured_means
+from addon.core.parallelogram import MAX_MAGNITUDE, NeighbourMeans, ParallelogramPredictor, coloured_means
 from addon.core.topology import _mixed, greedy_colouring, vertex_adjacency
 from tests.conftest import data_path
 from tests.shapes import disjoint_union, icosphere, octahedron
@@ -74,7 +74,7 @@ def test_neighbour_means_on_the_octahedron_by_hand():
     """Ticks as above: +y, −y, +z, −z (tick 2) see only +x; −x (tick 3) sees all four."""
     V, F = octahedron()
     q = np.array([[8, 0, 0], [0, 0, 0], [1, 3, 0], [3, 5, 0], [0, 0, 7], [0, 0, -9]], dtype=np.int64)
-    means = ParallelogramPredictor(len(V), F).earlier  # format version 18's
+    means = NeighbourMeans(vertex_adjacency(len(V), F), ParallelogramPredictor(len(V), F).tick)  # version 18's
     full, half = means.residuals(q, (8, 4))
     np.testing.assert_array_equal(full[0], q[0])  # the root: predicted by 0
     np.testing.assert_array_equal(full[2:], q[2:] - q[0])
@@ -136,7 +136,7 @@ def test_neighbour_residuals_invert_exactly_and_follow_the_ticks():
     predictor = ParallelogramPredictor(len(V), F)
     q = np.random.default_rng(6).integers(-10 ** 6, 10 ** 6, size=(len(V), 3))
     constant = np.full((len(V), 3), 5, dtype=np.int64)
-    for means, tick in ((predictor.earlier, predictor.tick),
+    for means, tick in ((NeighbourMeans(vertex_adjacency(len(V), F), predictor.tick), predictor.tick),
                         (coloured_means(len(V), F, 100), greedy_colouring(vertex_adjacency(len(V), F)))):
         for eighths in (1, 4, 6, 8):
             np.testing.assert_array_equal(means.undo(means.residuals(q, [eighths])[0], eighths), q)
