@@ -9,7 +9,7 @@ import struct
 import zlib
 
 MAGIC = b"OWV\x00"
-VERSION = 19  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
+VERSION = 20  # 2: compact MESH chunk, sequence streams; 3: MESH positions across levels, HNDL; 4: MESH fans;
 # 5: sequence predictors on smoothed layer differences (SEQH smoothing byte); 6: Huffman-coded triples;
 # 7: MESH connectivity as Edgebreaker symbols; 8: a sequence's MESH without positions (no image layer);
 # 9: MODL chunks carry the trained wavelet network and the rotations' start; 10: quantized predictor coefficients;
@@ -20,8 +20,9 @@ VERSION = 19  # 2: compact MESH chunk, sequence streams; 3: MESH positions acros
 # 17: a compact FRAM head, inter layers' vertex residuals in codes learned from the layers before,
 # MESH symbols' coding named (Huffman-coded threes) and neighbour walk orders, HNDL lists as Rice-coded gaps;
 # 18: inter layers' vertex ints may be sent against a weighted mean of their earlier neighbours';
-# 19: those ints in codes learned from the group's earlier blocks of them
-READABLE = tuple(range(4, VERSION + 1))  # version 4 to 18 streams still decode exactly as they did
+# 19: those ints in codes learned from the group's earlier blocks of them;
+# 20: inter layers' vertex ints in classes by their vertices' activity in the group's earlier layers
+READABLE = tuple(range(4, VERSION + 1))  # version 4 to 19 streams still decode exactly as they did
 MAX_CHUNK = 1 << 30
 
 

@@ -115,6 +115,7 @@ _NEIGHBOUR_INTS = 18  # the first whose inter layers may send their vertex ints 
 NEIGHBOUR_WEIGHTS = (3, 4, 5, 6, 7)  # the weights, in eighths, whose entropy estimates the encoder compares
 _LEARNED_AGAINST = 19  # the first whose blocks sent against the neighbours' ints may be in codes learned from such blocks
 _COLOURED_NEIGHBOURS = 19  # the first whose "earlier" neighbours are by colour (parallelogram.coloured_means), not level
+_BLOCKS_BY_ACTIVITY = 20  # the first whose inter layers' vertex ints may be in Rice codes by activity (block kind 35)
 
 
 def _dead_zone(x, zone):
@@ -220,12 +221,15 @@ _BASE = 2 * _RADIUS + 1  # values a symbol's digit spells out
 _ESCAPE = _BASE ** _GROUP  # the symbol of a triple with a larger value (27)
 _RUNS = 0x21  # kind byte of a block of zero-triple runs and the triples between them (format version 13)
 _LEARNED_RUNS = 0x22  # kind byte of a block of runs in codes learned from the layers before (format version 17)
+_BY_ACTIVITY = 0x23  # kind byte of vertex ints in Rice codes by their vertices' class of activity (format version 20)
 PLAIN_KINDS = frozenset((1, 2, 4, _RICE))
 _RUN_BLOCKS = 13  # the first format version whose integer blocks may be runs
 _COMPACT_BLOCKS = 14  # the first whose blocks send varint lengths and leave their codes' bit counts implied
 _COMPACT_LAYERS = 17  # the first whose FRAM heads are compact, whose layers' last block runs to the chunk's end,
 # whose inter layers' vertex residuals may take learned codes and whose HNDL lists are Rice-coded gaps
 LEARNED_RUN_CAP = 24  # runs of this many zero triples or more take the learned run code's escape symbol
+ACTIVITY_LAYERS = 3  # the group's last blocks of vertex ints whose magnitudes make a vertex's activity
+ACTIVITY_CLASSES = 8  # the classes of equal size, by activity, each with its Rice parameter in a block by activity
 
 
 def block_kinds(version):
@@ -239,12 +243,15 @@ def _block(kind, packed, last=False):
     return bytes([kind]) + (b"" if last else varint.encode([len(packed)])) + packed
 
 
-def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KINDS, learned=None, last=False):
+def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KINDS, learned=None, last=False,
+               activity=None):
     """Signed ints (k,) → an integer block (:func:`_block`) of whichever of ``kinds`` (Rice
     always among them) is smallest: raw LZMA2 of the narrowest little-endian array, a Rice
     code of the zigzagged values, or (k a multiple of 3) a Huffman code of the triples
     (:func:`_pack_huffman`) or the runs of zero triples (:func:`_pack_runs`), or those runs in
-    the codes ``learned`` (:class:`LearnedCodes`, None: not tried) gives (:func:`_pack_learned`).
+    the codes ``learned`` (:class:`LearnedCodes`, None: not tried) gives (:func:`_pack_learned`),
+    or in Rice codes by the classes of the :class:`Activity` ``activity`` (None: not tried;
+    :func:`_pack_by_activity`).
     ``escapes``: the kinds a Huffman block's escaped triples may take; ``last``: see :func:`_block`."""
     values = np.asarray(values, dtype=np.int64).ravel()
     peak = int(np.abs(values).max()) if values.size else 0
@@ -269,6 +276,10 @@ def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KIND
         coded = _pack_learned(values, learned)
         if len(coded) < len(packed):
             width, packed = _LEARNED_RUNS, coded
+    if activity is not None and values.size % _GROUP == 0:
+        coded = _pack_by_activity(values, activity.classes(values.size // _GROUP), len(packed))
+        if coded is not None:
+            width, packed = _BY_ACTIVITY, coded
     return _block(width, packed, last)
 
 
@@ -343,6 +354,58 @@ def _pack_learned(values, learned):
     return (varint.encode([len(kept)]) + _pack_ints(t[kept][escaped], PLAIN_KINDS)
             + _pack_ints(runs[runs >= LEARNED_RUN_CAP] - LEARNED_RUN_CAP, PLAIN_KINDS)
             + varint.encode([len(triple_codes)]) + triple_codes + run_codes)
+
+
+class Activity:
+    """Each vertex's activity in its group (format version 20): the sum of the magnitudes of its
+    ints, as sent, in the group's last ``ACTIVITY_LAYERS`` blocks of vertex ints (any step, any
+    kind), which encoder and decoder both keep.
+
+    Where a temporal prediction misses stays much the same from layer to layer (the cow's jiggling
+    belly), so one code for a whole layer's ints fits none of its vertices well. At gltfpack's
+    psnr the elastic cow's activity correlates with the next layer's magnitudes at 0.45–0.61;
+    format 19's inter vertex ints there take 115,348 bytes as Rice codes with a k per class of
+    eight by activity, against 122,175 in their blocks, and under rate control its stream goes
+    148,526 → 141,655 bytes."""
+
+    def __init__(self):
+        self.recent = []  # the last blocks' (n,) sums of |ints| per vertex, oldest first
+        self._classes = None
+
+    def add(self, sent):
+        """Take a coded layer's vertex ints (n, 3) as sent (against their neighbours' or not)."""
+        self.recent = (self.recent + [np.abs(sent).reshape(-1, _GROUP).sum(axis=1)])[-ACTIVITY_LAYERS:]
+        self._classes = None
+
+    def classes(self, n):
+        """The class (n,) of each of ``n`` vertices, ``⌊rank · ACTIVITY_CLASSES / n⌋`` by their
+        rank in activity (lowest first, ties by index); None before the group's first block or for
+        fewer than ``ACTIVITY_CLASSES`` vertices."""
+        if not self.recent or n < ACTIVITY_CLASSES or len(self.recent[0]) != n:
+            return None
+        if self._classes is None:
+            order = np.argsort(sum(self.recent), kind="stable")
+            self._classes = np.empty(n, dtype=np.int64)
+            self._classes[order] = np.arange(n) * ACTIVITY_CLASSES // n
+        return self._classes
+
+
+def _pack_by_activity(values, classes, limit):
+    """The zigzagged ``values`` (3n,) as a Rice code whose ``k`` is that of their vertex's class
+    in ``classes`` (n,), each class's best: ``ACTIVITY_CLASSES`` bytes of k, then
+    :func:`rice.encode_widths`'s streams, in vertex order. None without ``classes`` or unless
+    shorter than ``limit`` bytes."""
+    if classes is None:
+        return None
+    zigzagged = varint.zigzag(values)
+    by_value = np.repeat(classes, _GROUP)
+    best = [rice.best_k(zigzagged[by_value == c]) for c in range(ACTIVITY_CLASSES)]
+    ks = np.array([k for k, _ in best], dtype=np.int64)
+    remainder_bits = int(ks[by_value].sum())
+    unary_bits = sum(bits for _, bits in best) - remainder_bits
+    if ACTIVITY_CLASSES + (unary_bits + 7) // 8 + (remainder_bits + 7) // 8 >= limit:
+        return None
+    return bytes(ks.astype(np.uint8)) + rice.encode_widths(zigzagged, ks[by_value])
 
 
 def _pack_huffman(values, escapes=PLAIN_KINDS):
@@ -479,13 +542,30 @@ def _unpack_learned(blob, count, what, version, learned):
     return _place_triples(nonzero, _run_ends(runs, triples, what), triples)
 
 
-def _unpack_ints(reader, count, version=owv_stream.VERSION, kinds=None, learned=None, last=False):
+def _unpack_by_activity(blob, count, what, activity):
+    classes = activity.classes(count // _GROUP) if count % _GROUP == 0 else None
+    if classes is None:
+        raise OwvError(f"{what} chunk has a block by activity for {count} values, which its group's "
+                       "earlier layers do not class")
+    ks = np.frombuffer(blob, dtype=np.uint8, count=min(len(blob), ACTIVITY_CLASSES)).astype(np.int64)
+    if len(ks) < ACTIVITY_CLASSES or ks.max() > rice.MAX_K:
+        raise OwvError(f"{what} chunk has a block by activity without {ACTIVITY_CLASSES} Rice parameters "
+                       f"of at most {rice.MAX_K}")
+    try:
+        return varint.unzigzag(rice.decode_widths(blob[ACTIVITY_CLASSES:], np.repeat(ks[classes], _GROUP)))
+    except ValueError as error:
+        raise OwvError(f"{what} chunk: {error}") from None
+
+
+def _unpack_ints(reader, count, version=owv_stream.VERSION, kinds=None, learned=None, last=False, activity=None):
     """Inverse of :func:`_pack_ints` for ``count`` values in a block of a stream of format
     ``version``, of one of ``kinds`` (None: all that version knows) or, with ``learned``, in
-    its codes; ``last``: the block runs to the end of ``reader``'s payload."""
+    its codes, or, with ``activity``, in Rice codes by its classes; ``last``: the block runs to the end of
+    ``reader``'s payload."""
     (width,) = reader.unpack("<B")
     allowed = block_kinds(version) if kinds is None else kinds
-    if width not in allowed and not (width == _LEARNED_RUNS and learned is not None):
+    if (width not in allowed and not (width == _LEARNED_RUNS and learned is not None)
+            and not (width == _BY_ACTIVITY and activity is not None)):
         raise OwvError(f"{reader.what} chunk has an integer block of unknown kind {width}")
     compact = version >= _COMPACT_BLOCKS
     if last:
@@ -498,6 +578,8 @@ def _unpack_ints(reader, count, version=owv_stream.VERSION, kinds=None, learned=
         return _unpack_runs(blob, count, reader.what, version)
     if width == _LEARNED_RUNS:
         return _unpack_learned(blob, count, reader.what, version, learned)
+    if width == _BY_ACTIVITY:
+        return _unpack_by_activity(blob, count, reader.what, activity)
     try:
         if width == _RICE:
             return varint.unzigzag(rice.decode(blob, count, compact))
@@ -958,7 +1040,7 @@ class SequenceEncoder:
         data = bytearray()  # the layer chunks; the stream's head is known only at the end
         saved_bits = 0.0
         first_with_key = {}  # deformation → its first model-coded layer, which later layers point to
-        learned = {}  # the group's pair of LearnedCodes at each step, in eighths (see _learned_codes)
+        learned = {}  # the group's LearnedCodes at each step, in eighths, and its Activity (see _learned_codes)
         for k, target in enumerate(frames):
             intra = _is_intra(k, header)
             eighths = schedule[0] if intra else schedule[2 - _group_offset(k, header) % 2]
@@ -1117,14 +1199,14 @@ class SequenceEncoder:
                 break
             candidates.append((bits, ratio, (image_step, q, approximation), qv))
         bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
-        plain_codes, against_codes = learned or (None, None)
-        vertex_block, weight, sent = _pack_ints(qv.ravel(), learned=plain_codes, last=True), 0, None
+        plain_codes, against_codes, activity = learned or (None, None, None)
+        vertex_block, weight, sent = _pack_ints(qv.ravel(), learned=plain_codes, last=True, activity=activity), 0, None
         if not intra and self.neighbours is not None and NEIGHBOUR_WEIGHTS:  # or against the neighbours'
             estimate, eighths_of_mean, against = min(  # packed only if its estimate promises a gain
                 (_estimated_bits(r), w, r)
                 for w, r in zip(NEIGHBOUR_WEIGHTS, self.neighbours.residuals(qv, NEIGHBOUR_WEIGHTS)))
             if estimate < _estimated_bits(qv):
-                block = _pack_ints(against.ravel(), learned=against_codes, last=True)
+                block = _pack_ints(against.ravel(), learned=against_codes, last=True, activity=activity)
                 if len(block) + 1 < len(vertex_block):
                     vertex_block, weight, sent = block, eighths_of_mean, against
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
@@ -1194,22 +1276,25 @@ def _frame_flags(payload, version=owv_stream.VERSION):
 
 
 def _learned_codes(learned, intra, eighths):
-    """The :class:`LearnedCodes` of a layer at ``eighths`` in ``learned`` ({eighths: codes},
-    which an intra layer empties: its group starts afresh), as a pair: the codes of plain
-    vertex-int blocks and (format version 19) of blocks sent against the neighbours' ints; None
-    for an intra layer."""
+    """What a layer at ``eighths`` learns from its group's earlier layers, kept in ``learned``
+    ({eighths: codes, None: activity}, which an intra layer empties: its group starts afresh):
+    the :class:`LearnedCodes` of plain vertex-int blocks at that step, those (format version
+    19) of blocks sent against the neighbours' ints, and the group's :class:`Activity` (format
+    version 20); None for an intra layer."""
     if intra:
         learned.clear()
         return None
-    return learned.setdefault(eighths, (LearnedCodes(), LearnedCodes()))
+    activity = learned.setdefault(None, Activity())
+    return learned.setdefault(eighths, (LearnedCodes(), LearnedCodes(), activity))
 
 
 def _count(codes, ints, against=None):
-    """Count a layer's vertex ints (n, 3) in its :func:`_learned_codes`, and the ints it sent
-    against its neighbours' (None: none) in the second."""
+    """Count a layer's vertex ints (n, 3) in its :func:`_learned_codes`, the ints it sent
+    against its neighbours' (None: none) in the second, and what it sent in the activity."""
     codes[0].add(ints)
     if against is not None:
         codes[1].add(against)
+    codes[2].add(ints if against is None else against)
 
 
 class TargetOutOfReach(ValueError):
@@ -1450,7 +1535,7 @@ def decode_sequence(data, progress=None):
     smoother = _Smoother(faces, n, header.smoothing) if header.smoothing and header.mode == "inter" else None
     frames = np.empty((len(frame_chunks), n, 3))
     deformers = {}
-    learned = {}  # as the encoder keeps them (format version 17)
+    learned = {}  # as the encoder keeps them (format versions 17 and 20)
     for k, (kind, payload, _) in enumerate(frame_chunks):
         if kind == "MODL":
             model = model_coded[k]
@@ -1617,7 +1702,8 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         block_codes = None
     else:
         block_codes = codes[1 if neighbour_weight else 0]
-    q = against = _unpack_ints(r, 3 * header.vertices, version, learned=block_codes, last=compact)
+    activity = codes[2] if codes is not None and version >= _BLOCKS_BY_ACTIVITY else None
+    q = against = _unpack_ints(r, 3 * header.vertices, version, learned=block_codes, last=compact, activity=activity)
     if neighbour_weight:
         try:
             q = flagged[1].undo(q.reshape(-1, 3), neighbour_weight)

@@ -103,6 +103,17 @@ def learned_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
 
 
+def activity_stream():
+    """Six layers of the 642-vertex sphere jiggling at random, most near its north pole, at a fine
+    step: layers 2–5 send their vertex ints in Rice codes by their vertices' activity in the layers
+    before (integer block kind 0x23, format version 20)."""
+    S, F = icosphere(3)
+    rng = np.random.default_rng(1)
+    amplitude = 0.01 * np.exp(4 * (S[:, 2] - 1))
+    frames = np.stack([S] + [S + amplitude[:, None] * rng.normal(size=S.shape) for _ in range(5)])
+    return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 3e-4, handle_fraction=0.0).data
+
+
 def positions_stream():
     """Four layers of the 642-vertex sphere, its vertices in a random order and growing a little
     each time: its MESH chunk sends the walk order as a Lehmer number (order kind 3) and its
@@ -214,6 +225,7 @@ def run(args):
              ("run-coded sequence", runs_stream(), decode_sequence, "SEQH", total // 2),
              ("scaled-step sequence", scaled_stream(), decode_sequence, "SEQH", total // 5),
              ("learned-code sequence", learned_stream(), decode_sequence, "SEQH", total // 5),
+             ("activity-coded sequence", activity_stream(), decode_sequence, "SEQH", total // 5),
              ("predicted-position sequence", positions_stream(), decode_sequence, "SEQH", total // 2),
              ("interpolated-handle sequence", interpolated_stream(), decode_sequence, "SEQH", total // 5),
              ("wavelet-network sequence", network_stream(), decode_sequence, "SEQH", total // 10))

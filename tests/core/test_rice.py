@@ -56,3 +56,28 @@ def test_empty_and_bad_streams(compact):
             assert len(rice.decode(bytes(mutated), 20, compact)) == 20
         except ValueError:
             pass
+
+
+def test_codes_with_a_k_per_value_round_trip_and_match_one_k_where_all_are_equal():
+    rng = np.random.default_rng(2)
+    ks = rng.integers(0, rice.MAX_K + 1, 3000)
+    u = (rng.geometric(0.4, 3000).astype(np.uint64) - np.uint64(1)) << ks.astype(np.uint64)
+    u |= rng.integers(0, 2 ** 16, 3000).astype(np.uint64) & ((np.uint64(1) << ks.astype(np.uint64)) - np.uint64(1))
+    np.testing.assert_array_equal(rice.decode_widths(rice.encode_widths(u, ks), ks), u)
+    same = np.full(3000, 3)
+    assert rice.encode_widths(u, same) == rice.encode(u, 3)[1:]  # the same streams, less the k byte
+    # k = 0, 2, 1: 1 → "01"|"", 6 → "01"|"10", 0 → "1"|"0": unary 01011 and remainders 100
+    assert rice.encode_widths(np.array([1, 6, 0], dtype=np.uint64), [0, 2, 1]) == bytes([0b01011000, 0b10000000])
+    assert len(rice.decode_widths(b"", np.zeros(0, dtype=np.int64))) == 0
+
+
+def test_codes_with_a_k_per_value_refuse_bytes_that_do_not_fit_them():
+    ks = np.array([0, 2, 1, 5])
+    data = rice.encode_widths(np.array([1, 6, 0, 40], dtype=np.uint64), ks)
+    for wrong in (ks[:3], np.r_[ks, 0], ks + 4):
+        with pytest.raises(ValueError):
+            rice.decode_widths(data, wrong)
+    with pytest.raises(ValueError):
+        rice.decode_widths(data[:-1], ks)
+    with pytest.raises(ValueError):
+        rice.decode_widths(data + b"\0", ks)

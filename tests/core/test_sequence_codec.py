@@ -811,6 +811,87 @@ def test_a_learned_block_decoded_with_other_counts_is_refused_or_differs_but_nev
     assert not np.array_equal(other, values)
 
 
+def _activity_of(*blocks):
+    activity = sc.Activity()
+    for block in blocks:
+        activity.add(np.asarray(block).reshape(-1, 3))
+    return activity
+
+
+def test_activity_ranks_the_vertices_by_their_last_three_blocks():
+    one = np.array([[0, 0, 0], [5, 0, 0], [1, 1, 0], [0, -1, 0], [0, 0, 0], [9, 0, 0], [0, 0, 3], [2, 0, 0]])
+    activity = _activity_of(one)
+    # activities 0, 5, 2, 1, 0, 9, 3, 2: the ties 0, 0 and 2, 2 by vertex index
+    np.testing.assert_array_equal(activity.classes(8), [0, 6, 3, 2, 1, 7, 5, 4])
+    np.testing.assert_array_equal(_activity_of(one, one, one).classes(8), activity.classes(8))
+    np.testing.assert_array_equal(_activity_of(one[::-1], one, one, one).classes(8), activity.classes(8))  # 3 only
+    np.testing.assert_array_equal(_activity_of(np.zeros((16, 3))).classes(16), np.arange(16) // 2)
+    assert sc.Activity().classes(8) is None  # a group's first inter layer
+    assert _activity_of(one[:7]).classes(7) is None  # fewer vertices than classes
+    learned = {}
+    codes = sc._learned_codes(learned, False, 8)
+    sc._count(codes, one, against=-one[::-1])  # the activity takes what was sent
+    np.testing.assert_array_equal(codes[2].classes(8), _activity_of(one[::-1]).classes(8))
+    assert sc._learned_codes(learned, False, 10)[2] is codes[2]  # one activity for the group's steps
+
+
+def jiggling_ints(n, seed):
+    """Vertex ints (3n,) whose magnitudes grow with the vertex index, as the activity
+    ``_activity_of(jiggling_ints(n, s))`` expects."""
+    scale = np.repeat(np.geomspace(0.2, 40, n), 3)
+    return np.random.default_rng(seed).laplace(0, scale).round().astype(np.int64)
+
+
+def test_ints_in_rice_codes_by_activity_round_trip_and_beat_one_code():
+    activity = _activity_of(jiggling_ints(2000, 1), jiggling_ints(2000, 2))
+    values = jiggling_ints(2000, 3)
+    block = sc._pack_ints(values, activity=activity)
+    assert block[0] == sc._BY_ACTIVITY and len(block) < 0.9 * len(sc._pack_ints(values))
+    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values), activity=activity), values)
+    with pytest.raises(OwvError, match="unknown kind 35"):  # where the layer has no activity
+        sc._unpack_ints(sc.Reader(block, "test"), len(values))
+    with pytest.raises(OwvError, match="do not class"):
+        sc._unpack_ints(sc.Reader(block, "test"), len(values), activity=sc.Activity())
+    shuffled = _activity_of(np.random.default_rng(4).permutation(jiggling_ints(2000, 1).reshape(-1, 3)))
+    assert sc._pack_ints(values, activity=shuffled)[0] != sc._BY_ACTIVITY  # no pattern, no gain
+
+
+@pytest.mark.parametrize("ks, tail, message", [
+    ([3] * 7, b"", "without 8 Rice parameters"),
+    ([3] * 7 + [17], b"\xff", "at most 16"),
+    ([3] * 8, b"", "does not hold 24 values"),
+    ([0] * 8, b"\xff\xff\xff\x80", "holds 25 values, expected 24"),
+])
+def test_hostile_blocks_by_activity_are_refused(ks, tail, message):
+    block = sc._block(sc._BY_ACTIVITY, bytes(ks) + tail)
+    with pytest.raises(OwvError, match=message):
+        sc._unpack_ints(sc.Reader(block, "test"), 24, activity=_activity_of(np.arange(24)))
+
+
+def jiggle(V, layers=6, seed=1, noise=0.01):
+    """Layers (layers, n, 3) of a sphere whose vertices jiggle at random, most near its north pole:
+    residuals no prediction removes, larger where they were larger before."""
+    rng = np.random.default_rng(seed)
+    amplitude = noise * np.exp(4 * (V[:, 2] - 1))
+    return np.stack([V] + [V + amplitude[:, None] * rng.normal(size=V.shape) for _ in range(layers - 1)])
+
+
+def test_jiggling_layers_send_their_ints_by_their_vertices_activity(sphere, encoder, monkeypatch):
+    """Format 20: the layers after a group's first inter layer send their vertex ints in Rice
+    codes by activity, the stream is shorter than without, and a version 19 decoder does not know them."""
+    frames, step = jiggle(sphere[0]), 3e-4
+    encoded = encoder.encode(frames, step, handle_fraction=0.0)
+    np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
+    by_activity = [k for k, (_, kinds) in enumerate(fuzz.layer_block_kinds(encoded.data)) if kinds[-1] == sc._BY_ACTIVITY]
+    assert by_activity == [2, 3, 4, 5]
+    relabelled = encoded.data[:4] + (19).to_bytes(2, "little") + encoded.data[6:]
+    with pytest.raises(OwvError, match="unknown kind 35"):
+        sc.decode_sequence(relabelled)
+    monkeypatch.setattr(sc.Activity, "classes", lambda self, n: None)  # as in version 19
+    plain = encoder.encode(frames, step, handle_fraction=0.0)
+    assert len(encoded.data) < 0.97 * len(plain.data)  # measured: 5,701 against 5,951 bytes
+
+
 def test_a_sparse_layer_drops_triples_worth_less_than_the_triple_gain():
     x = np.zeros((10, 3))
     x[0] = [0.7, 0.0, 0.0]  # coded: gains 0.49 − 0.09 = 0.4 step² < TRIPLE_GAIN

@@ -1,6 +1,6 @@
 """Streams written by an earlier build still decode to what they decoded to then.
 
-The files in ``streams/`` were written at format versions 4 to 19 and are never rewritten to
+The files in ``streams/`` were written at format versions 4 to 20 and are never rewritten to
 make this test pass (the tolerance, 1e-9, is for other BLAS and SuperLU builds; the quantizer
 steps are 3e-4 and up): a failure here means the coefficient order, a chunk layout or a
 decoder's arithmetic changed, and streams users already have would decode differently. Only a
@@ -19,14 +19,15 @@ from addon.core.geometry_image import bake_geometry_image
 from addon.core.octahedral import sphere_to_square
 from addon.core.sequence import sequence_encoder
 from tests.conftest import data_path
-from tests.core.test_sequence_codec import bent_caps, bumps, wobble
+from tests.core.test_sequence_codec import bent_caps, bumps, jiggle, wobble
 from tests.shapes import icosphere
 
 HERE = Path(__file__).parent / "streams"
-SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12", 13: "_v13", 14: "_v14", 15: "_v15", 16: "_v16", 17: "_v17", 18: "_v18", 19: "_v19"}  # the version 4 files kept their first names
+SUFFIX = {4: "", 5: "_v5", 6: "_v6", 7: "_v7", 8: "_v8", 9: "_v9", 10: "_v10", 11: "_v11", 12: "_v12", 13: "_v13", 14: "_v14", 15: "_v15", 16: "_v16", 17: "_v17", 18: "_v18", 19: "_v19", 20: "_v20"}  # the version 4 files kept their first names
 MODELLED = [version for version in owv_stream.READABLE if version >= 9]  # MODL chunks carry the network
 POSITIONED = [version for version in owv_stream.READABLE if version >= 11]  # intra layers as predicted positions
 BUMPY = [version for version in owv_stream.READABLE if version >= 19]  # ints against the neighbours' in learned codes
+JIGGLY = [version for version in owv_stream.READABLE if version >= 20]  # ints in Rice codes by activity
 
 
 def still(version):
@@ -49,6 +50,10 @@ def bumpy(version):
     return HERE / f"bumps_33{SUFFIX[version]}.owv"
 
 
+def jiggly(version):
+    return HERE / f"jiggle_33{SUFFIX[version]}.owv"
+
+
 # FRAM flags of the golden sequence streams: intra at the fine step (9); handles and an image
 # layer (6), on smoothed references (22); linear only (0), on smoothed references (16). In the
 # version 6 stream layer 1's vertex residuals are a block of Huffman-coded triples; the version
@@ -64,19 +69,22 @@ def bumpy(version):
 # codes learned from layer 4 (as in version 18); in the version 18 streams some inter layers send their
 # vertex residuals against their neighbours' (32: the wobble's layers 1-4, the knight's 1 and 2), as in version
 # 19 (its neighbours earlier by colour, not level), whose bumps stream sends some of those ints in codes learned
-# from the layers before.
+# from the layers before; the version 20 streams are the same bytes as version 19's but for the
+# version, and its jiggle stream sends vertex ints in Rice codes by activity.
 MOVING_FLAGS = {4: [9, 6, 6, 0, 0], 5: [9, 6, 22, 16, 16], 6: [9, 6, 22, 16, 16], 7: [9, 6, 22, 16, 16],
                 8: [9, 4, 20, 16, 16], 9: [9, 4, 20, 16, 16], 10: [9, 4, 20, 16, 16], 11: [9, 4, 20, 16, 16],
                 12: [9, 4, 84, 84, 84], 13: [9, 4, 84, 84, 84], 14: [9, 4, 84, 84, 84],
                 15: [9, 4, 84, 84, 84], 16: [9, 4, 84, 84, 84], 17: [9, 4, 84, 84, 84],
-                18: [9, 36, 52, 116, 48], 19: [9, 36, 116, 48, 48]}
+                18: [9, 36, 52, 116, 48], 19: [9, 36, 116, 48, 48], 20: [9, 36, 116, 48, 48]}
 POSITIONED_FLAGS = {11: [41, 0, 16, 16, 16], 12: [41, 68, 16, 16, 16], 13: [41, 68, 16, 16, 16], 14: [41, 68, 16, 84, 0],
                     15: [41, 68, 16, 84, 16], 16: [169, 196, 212, 144, 212],
                     17: [169, 128, 212, 128, 212, 144, 144],
                     18: [169, 160, 244, 128, 212, 144, 144],
-                    19: [169, 160, 244, 128, 212, 144, 144]}  # 32: intra positions, or inter ints on neighbours'; 68: interpolated
+                    19: [169, 160, 244, 128, 212, 144, 144], 20: [169, 160, 244, 128, 212, 144, 144]}  # 32: intra positions, or inter ints on neighbours'; 68: interpolated
 # The layers of the bumps stream (version 19) whose ints, sent against their neighbours', are in learned codes
-BUMPY_IN_LEARNED_CODES = {19: {2, 4, 6, 7}}
+BUMPY_IN_LEARNED_CODES = {19: {2, 4, 6, 7}, 20: {2, 4, 6, 7}}
+# The layers of the jiggle stream (version 20) whose vertex ints are in Rice codes by activity
+JIGGLY_BY_ACTIVITY = {20: [2, 3, 4, 5]}
 
 
 def _decoded_still(data):
@@ -150,6 +158,18 @@ def test_a_sequence_stream_with_ints_against_the_neighbours_in_learned_codes_dec
     assert against & set(in_learned_codes) == BUMPY_IN_LEARNED_CODES[version]
 
 
+@pytest.mark.parametrize("version", JIGGLY)
+def test_a_sequence_stream_with_ints_by_activity_decodes_as_it_did(version, monkeypatch):
+    data = jiggly(version).read_bytes()
+    by_activity = []
+    unpack = sequence_codec._unpack_by_activity
+    monkeypatch.setattr(sequence_codec, "_unpack_by_activity", lambda blob, count, what, *rest: (
+        by_activity.append(int(what.split()[1])), unpack(blob, count, what, *rest))[1])
+    decoded = sequence_codec.decode_sequence(data)
+    np.testing.assert_allclose(decoded.frames, np.load(f"{jiggly(version)}.npz")["frames"], rtol=0, atol=1e-9)
+    assert by_activity == JIGGLY_BY_ACTIVITY[version]
+
+
 @pytest.mark.parametrize("relabelled, reason", [(5, "integer block of unknown kind 32"),
                                                 (6, "unknown vertex order kind 2"), (7, "unknown position kind 2"),
                                                 (10, "layer 0 has flags 41"), (11, "layer 2 has flags 84"),
@@ -159,13 +179,14 @@ def test_a_sequence_stream_with_ints_against_the_neighbours_in_learned_codes_dec
                                                 (15, "layer 0 has flags 169"),
                                                 (16, "mesh chunk is too short"),
                                                 (17, "layer 1 has flags 36"),
-                                                (18, "integer block of unknown kind 34")])
+                                                (18, "integer block of unknown kind 34"),
+                                                (19, "integer block of unknown kind 35")])
 def test_a_stream_relabelled_as_an_older_version_is_refused_where_it_uses_what_came_later(relabelled, reason):
     # Huffman blocks came with 6, walked meshes with 7, bare ones with 8, predicted positions
     # with 11, interpolated handle offsets with 12, blocks of runs with 13, varint block lengths with 14,
     # handles by kind with 15, scaled steps with 16, coded Edgebreaker symbols and compact FRAM heads with 17,
-    # inter ints against their neighbours' with 18, those ints in learned codes with 19
-    source = {10: positioned, 12: positioned, 15: positioned, 18: bumpy}.get(relabelled, moving)(relabelled + 1).read_bytes()
+    # inter ints against their neighbours' with 18, those ints in learned codes with 19, ints by activity with 20
+    source = {10: positioned, 12: positioned, 15: positioned, 18: bumpy, 19: jiggly}.get(relabelled, moving)(relabelled + 1).read_bytes()
     data = source[:4] + relabelled.to_bytes(2, "little") + source[6:]  # the CRCs do not cover the version
     with pytest.raises(owv_stream.OwvError, match=reason):
         sequence_codec.decode_sequence(data)
@@ -215,6 +236,13 @@ def _write():
         bumpy(version).write_bytes(bumped)
         np.savez_compressed(f"{bumpy(version)}.npz", frames=sequence_codec.decode_sequence(bumped).frames)
         print(f"wrote {bumpy(version)} ({len(bumped)} bytes)", file=sys.stderr)
+    if version >= 20:
+        V, F = icosphere(3)
+        jiggled = sequence_encoder(V, F, V / np.linalg.norm(V, axis=1, keepdims=True), len(V), size=33).encode(
+            jiggle(V), 3e-4, handle_fraction=0.0).data
+        jiggly(version).write_bytes(jiggled)
+        np.savez_compressed(f"{jiggly(version)}.npz", frames=sequence_codec.decode_sequence(jiggled).frames)
+        print(f"wrote {jiggly(version)} ({len(jiggled)} bytes)", file=sys.stderr)
     print(f"wrote {STILL} ({len(data)} bytes), {MOVING} ({len(encoded.data)} bytes), {MODELLED} "
           f"({len(pulled)} bytes) and {POSITIONED} ({len(knight)} bytes)", file=sys.stderr)
 

@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 STREAMS = {"mesh": (fuzz.ellipsoid_stream, "HEAD"), "sequence": (fuzz.sequence_stream, "SEQH"),
            "handles": (fuzz.bending_stream, "SEQH"), "triples": (fuzz.triples_stream, "SEQH"),
            "runs": (fuzz.runs_stream, "SEQH"), "learned": (fuzz.learned_stream, "SEQH"),
+           "activity": (fuzz.activity_stream, "SEQH"),
            "network": (fuzz.network_stream, "SEQH"), "positions": (fuzz.positions_stream, "SEQH"),
            "interpolated": (fuzz.interpolated_stream, "SEQH")}
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=timedelta(seconds=2),
@@ -110,6 +111,12 @@ def test_sequences_with_blocks_in_learned_codes_are_refused_or_decoded(candidate
     _check_sequence(candidate)
 
 
+@settings(FUZZ, max_examples=150)  # six layers a decode: fewer cases
+@given(mutated("activity"))
+def test_sequences_with_blocks_by_activity_are_refused_or_decoded(candidate):
+    _check_sequence(candidate)
+
+
 @FUZZ
 @given(mutated("positions"))
 def test_sequences_with_predicted_positions_and_a_lehmer_order_are_refused_or_decoded(candidate):
@@ -140,6 +147,8 @@ def test_the_unmutated_streams_decode():
     assert any(flags & sequence_codec._POSITIONS and kinds[-1] == sequence_codec._LEARNED_RUNS
                for flags, kinds in fuzz.layer_block_kinds(stream("learned")))  # against the neighbours' too
     assert len(decode_sequence(stream("learned")).frames) == 8
+    assert [kinds[-1] == sequence_codec._BY_ACTIVITY for _, kinds in fuzz.layer_block_kinds(stream("activity"))] == [
+        False, False, True, True, True, True]
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("network"))].count("MODL") == 3
     assert len(decode_sequence(stream("network")).frames) == 4
     chunks = owv_stream.read_chunks(stream("positions"))
