@@ -34,11 +34,12 @@ MAX_MAGNITUDE = 2 ** 36  # |position| and |residual|: sums over 2²² neighbours
 
 
 class ParallelogramPredictor:
-    """The ticks and prediction links of the faces ``F`` (m, 3) over ``n`` vertices."""
+    """The ticks and prediction links of the faces ``F`` (m, 3) over ``n`` vertices, whose
+    :func:`topology.vertex_adjacency` ``graph`` a caller may have built already."""
 
-    def __init__(self, n, F):
+    def __init__(self, n, F, graph=None):
         F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
-        graph = vertex_adjacency(n, F)
+        graph = vertex_adjacency(n, F) if graph is None else graph
         level = graph_levels(graph, 0)
         self.levels = int(level.max(initial=0))
         v, a, b = F.ravel(), F[:, [1, 2, 0]].ravel(), F[:, [2, 0, 1]].ravel()  # a face's corners after v
@@ -104,11 +105,10 @@ class NeighbourMeans:
             self.links, lambda ends: q[ends[:, 0]], target, eighths, ticks), "vertex int")
 
 
-def coloured_means(n, F, max_rounds):
-    """The :class:`NeighbourMeans` of format version 19, whose ticks are the colours of
-    :func:`topology.greedy_colouring` of ``F`` (m, 3) over ``n`` vertices; None if the
-    colouring takes more than ``max_rounds`` rounds."""
-    graph = vertex_adjacency(n, np.asarray(F, dtype=np.int64).reshape(-1, 3))
+def coloured_means(graph, max_rounds):
+    """The :class:`NeighbourMeans` of format version 19 over a mesh's ``graph`` (its
+    :func:`topology.vertex_adjacency`), whose ticks are the colours of
+    :func:`topology.greedy_colouring`; None if the colouring takes more than ``max_rounds`` rounds."""
     colour = greedy_colouring(graph, max_rounds)
     return None if colour is None else NeighbourMeans(graph, colour)
 

@@ -917,8 +917,9 @@ class SequenceEncoder:
         self.bare_mesh_payload = connectivity + mesh_chunk.NO_POSITIONS  # for streams without image layers
         self.faces, quantized_uv = mesh_chunk.decode_mesh(self.mesh_payload, len(uv))  # what the decoder has
         self.R = readback_matrix_uv(quantized_uv, size)
-        self.positions = _positions_predictor(len(uv), self.faces)  # None: too many levels to decode
-        self.neighbours = _neighbour_means(len(uv), self.faces)  # None: a colouring too long to decode
+        graph = vertex_adjacency(len(uv), self.faces)
+        self.positions = _positions_predictor(len(uv), self.faces, graph)  # None: too many levels to decode
+        self.neighbours = _neighbour_means(graph)  # None: a colouring too long to decode
         self.size = size
         self._trained = {}  # (deformation, its rest layer's bytes) → (start, network); rate control re-encodes
         self._handle_frames, self._handle_sets = None, {}  # the last frames' digest, and their handle_sets by share
@@ -1521,14 +1522,15 @@ def decode_sequence(data, progress=None):
                if kind == "FRAM" and _frame_flags(payload, version) & _POSITIONS] if version >= _PREDICTED_POSITIONS else []
     coloured = version >= _COLOURED_NEIGHBOURS
     positions = neighbours = None  # the predictors of flag 32 on intra layers, and on inter ones
+    graph = vertex_adjacency(n, faces) if flagged else None
     if any(intra or not coloured for intra in flagged):
-        positions = _positions_predictor(n, faces)
+        positions = _positions_predictor(n, faces, graph)
         if positions is None:
             raise OwvError(f"sequence stream predicts positions over more than {mesh_chunk.max_levels(n)} "
                            "breadth-first levels of its mesh")
-        neighbours = NeighbourMeans(vertex_adjacency(n, faces), positions.tick)  # version 18's, by level
+        neighbours = NeighbourMeans(graph, positions.tick)  # version 18's, by level
     if coloured and not all(flagged):
-        neighbours = _neighbour_means(n, faces)
+        neighbours = _neighbour_means(graph)
         if neighbours is None:
             raise OwvError(f"sequence stream predicts vertex ints over a colouring of its mesh that takes more "
                            f"than {mesh_chunk.max_levels(n)} rounds")
@@ -1605,17 +1607,18 @@ def _read_handles(payload, n, version):
     return {"edited": lists[0], "interpolated": lists[-1]}
 
 
-def _positions_predictor(n, faces):
-    """The parallelogram predictor of intra layers' positions, or None for a mesh whose
-    breadth-first levels a decoder would walk for too long (a long strip)."""
-    predictor = ParallelogramPredictor(n, faces)
+def _positions_predictor(n, faces, graph):
+    """The parallelogram predictor of intra layers' positions (``graph``: the faces'
+    :func:`topology.vertex_adjacency`), or None for a mesh whose breadth-first levels a decoder
+    would walk for too long (a long strip)."""
+    predictor = ParallelogramPredictor(n, faces, graph)
     return predictor if predictor.levels <= mesh_chunk.max_levels(n) else None
 
 
-def _neighbour_means(n, faces):
-    """The :class:`parallelogram.NeighbourMeans` of inter layers' ints (format version 19), or
-    None for a mesh whose colouring takes more rounds than a decoder walks levels."""
-    return coloured_means(n, faces, mesh_chunk.max_levels(n))
+def _neighbour_means(graph):
+    """The :class:`parallelogram.NeighbourMeans` of inter layers' ints (format version 19) over
+    a mesh's ``graph``, or None for a mesh whose colouring takes more rounds than a decoder walks levels."""
+    return coloured_means(graph, mesh_chunk.max_levels(graph.shape[0]))
 
 
 def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, smoother, version, flagged, learned):

@@ -92,7 +92,7 @@ def test_coloured_means_on_the_octahedron_by_hand():
     first, second, third = (np.flatnonzero(colour == c) for c in range(3))
     assert colour.max() == 2 and all(np.abs(V[pair].sum(axis=0)).max() < 1e-12 for pair in (first, second, third))
     q = np.arange(18, dtype=np.int64).reshape(6, 3) ** 2
-    (residuals,) = coloured_means(len(V), F, max_rounds=10).residuals(q, [8])
+    (residuals,) = coloured_means(vertex_adjacency(len(V), F), max_rounds=10).residuals(q, [8])
     np.testing.assert_array_equal(residuals[first], q[first])
     mean = lambda vertices: (2 * q[vertices].sum(axis=0) + len(vertices)) // (2 * len(vertices))  # noqa: E731
     np.testing.assert_array_equal(residuals[second], q[second] - mean(first))
@@ -137,7 +137,7 @@ def test_neighbour_residuals_invert_exactly_and_follow_the_ticks():
     q = np.random.default_rng(6).integers(-10 ** 6, 10 ** 6, size=(len(V), 3))
     constant = np.full((len(V), 3), 5, dtype=np.int64)
     for means, tick in ((NeighbourMeans(vertex_adjacency(len(V), F), predictor.tick), predictor.tick),
-                        (coloured_means(len(V), F, 100), greedy_colouring(vertex_adjacency(len(V), F)))):
+                        (coloured_means(vertex_adjacency(len(V), F), 100), greedy_colouring(vertex_adjacency(len(V), F)))):
         for eighths in (1, 4, 6, 8):
             np.testing.assert_array_equal(means.undo(means.residuals(q, [eighths])[0], eighths), q)
         links = means.links
