@@ -52,7 +52,7 @@ def decode(data, count, compact=True):
     if k > MAX_K:
         raise ValueError(f"Rice stream of {len(data)} bytes does not hold {count} values with k = {k}")
     if compact:
-        return _decode(data[head:], count, k, count * k, f"with k = {k}")
+        return _decode(data, head, count, k, count * k, f"with k = {k}")
     (bits,) = struct.unpack_from("<I", data, 1)
     unary_bytes = (bits + 7) // 8
     if len(data) != head + unary_bytes + (count * k + 7) // 8:
@@ -65,7 +65,7 @@ def decode_widths(data, ks):
     """Inverse of :func:`encode_widths` for ``ks`` (n,) (each ≤ MAX_K); ValueError when the
     values do not fit ``data``."""
     ks = np.asarray(ks, dtype=np.int64)
-    return _decode(data, len(ks), ks, int(ks.sum()), "with their ks")
+    return _decode(data, 0, len(ks), ks, int(ks.sum()), "with their ks")
 
 
 def _streams(u, k):
@@ -89,18 +89,18 @@ def _bit_places(ks):
     return owner, (ks[owner] - 1 - (np.arange(len(owner)) - starts[owner])).astype(np.uint64)
 
 
-def _decode(body, count, k, remainder_bits, what):
-    """``count`` values from a compact code's ``body`` (unary stream, then remainders of
-    ``remainder_bits`` bits in all, with ``k`` an int or (count,)); the unary stream is what the
-    remainders leave, up to its last one."""
+def _decode(data, head, count, k, remainder_bits, what):
+    """``count`` values from a compact code in ``data`` after ``head`` bytes (unary stream, then
+    remainders of ``remainder_bits`` bits in all, with ``k`` an int or (count,)); the unary
+    stream is what the remainders leave, up to its last one."""
     remainder_bytes = (remainder_bits + 7) // 8
-    unary_bytes = len(body) - remainder_bytes
-    unary = np.unpackbits(np.frombuffer(body, dtype=np.uint8, count=max(unary_bytes, 0)))
+    unary_bytes = len(data) - head - remainder_bytes
+    unary = np.unpackbits(np.frombuffer(data, dtype=np.uint8, count=max(unary_bytes, 0), offset=head))
     ones = np.flatnonzero(unary)
     bits = int(ones[-1]) + 1 if len(ones) else 0
     if unary_bytes < 0 or unary_bytes != (bits + 7) // 8:
-        raise ValueError(f"Rice stream of {len(body)} bytes does not hold {count} values {what}")
-    return _values(unary[:bits], np.frombuffer(body, dtype=np.uint8, offset=unary_bytes), count, k)
+        raise ValueError(f"Rice stream of {len(data)} bytes does not hold {count} values {what}")
+    return _values(unary[:bits], np.frombuffer(data, dtype=np.uint8, offset=head + unary_bytes), count, k)
 
 
 def _values(unary, remainders, count, k):

@@ -74,6 +74,11 @@ DEAD_ZONE = 0.65  # residuals below 0.65 step are dropped: measured 6-11 % fewer
 SPARSE_SHARE = 0.5
 TRIPLE_GAIN = 0.5
 ERROR_BOUND = max(DEAD_ZONE, (1 + TRIPLE_GAIN) / 2)  # steps no vertex residual's coordinate is off by more than
+# In a dense layer whose dead-zoned ints average RATE_ROUNDED_MEAN or more, each coordinate is rounded
+# down or up by its squared error plus RATE_WEIGHT step² per bit its magnitude costs (:func:`_rounded_by_rate`)
+RATE_ROUNDED_MEAN = 1.0  # below, runs and triples make a nonzero int cost more than its magnitude's share
+RATE_WEIGHT = 2 * np.log(2) / 12  # step² a bit is worth where a quantizer's error is step²/12 (−dD/dR)
+RATE_MAGNITUDES = 32  # the magnitudes whose bits the histogram tells apart; larger ones share the last
 MAX_LAYERS = 100_000
 MAX_VERTEX_LAYERS = 1 << 25  # vertices × layers: the decoded frames are at most 768 MiB of float64
 MAX_REFERENCES = 64
@@ -124,14 +129,40 @@ def _dead_zone(x, zone):
 
 
 def _vertex_ints(x):
-    """The vertex residual's ints (n, 3) for ``x`` (n, 3) in steps: dead-zoned coordinates, and
-    in a sparse layer no triple that gains less than ``TRIPLE_GAIN`` step². A dropped triple's
-    coordinates are each under ``(1 + TRIPLE_GAIN) / 2`` (a coded ±1 gains 2|x| − 1), so none is
-    off by more than ``ERROR_BOUND`` steps."""
+    """The vertex residual's ints (n, 3) for ``x`` (n, 3) in steps: dead-zoned coordinates with,
+    in a sparse layer, no triple that gains less than ``TRIPLE_GAIN`` step², and in a dense one
+    of large ints coordinates rounded by rate (:func:`_rounded_by_rate`). A dropped triple's coordinates are
+    each under ``(1 + TRIPLE_GAIN) / 2`` (a coded ±1 gains 2|x| − 1), so none is off by more than
+    ``ERROR_BOUND`` steps."""
     q = _dead_zone(x, DEAD_ZONE)
     if np.count_nonzero(q.any(axis=1)) < SPARSE_SHARE * len(q):
         q[np.einsum("ij,ij->i", x, x) - np.einsum("ij,ij->i", x - q, x - q) < TRIPLE_GAIN] = 0
-    return q
+        return q
+    return _rounded_by_rate(x, q) if np.abs(q).mean() >= RATE_ROUNDED_MEAN else q
+
+
+def _rounded_by_rate(x, q):
+    """``x`` (n, 3) in steps, each coordinate rounded down or up, whichever costs less: its squared
+    error plus ``RATE_WEIGHT`` step² per bit of its magnitude, a magnitude's bits taken from the
+    histogram of the dead-zoned ``q`` (n, 3) (plus a sign bit for a nonzero one). The threshold
+    between magnitudes j and j + 1 is then 0.5 + RATE_WEIGHT / 2 · (bits of j + 1 − bits of j),
+    kept within 0.5 … ``DEAD_ZONE``, so no coordinate is off by more than the dead zone allows.
+
+    The dead zone suits small ints, where a nonzero one costs bits: a layer of large ones pays
+    for its bias toward zero in error (27 % more squared error where the residual is even across
+    a step) and saves few bits. Rate control at the cow's gltfpack psnr (format 20): 141,655 →
+    137,768 bytes, where plain rounding took 137,810. Rounding every dense layer so moved the
+    cow at 8-bit Draco's psnr by +0.2 … +0.9 % (30,543 → 30,606 … 30,823), where the histogram
+    misprices the runs and triples of small ints; layers of large ints only, 30,550."""
+    top = RATE_MAGNITUDES
+    counts = np.bincount(np.minimum(np.abs(q), top).ravel(), minlength=top + 1) + 1.0
+    bits = -np.log2(counts / counts.sum()) + (np.arange(top + 1) > 0)
+    more = np.diff(bits, append=2 * bits[-1] - bits[-2])  # what j + 1 costs over j
+    thresholds = np.clip(0.5 + RATE_WEIGHT / 2 * more, 0.5, DEAD_ZONE)
+    magnitude = np.abs(x)
+    low = np.floor(magnitude)
+    up = magnitude - low >= thresholds[np.minimum(low, top).astype(np.int64)]
+    return (np.sign(x) * (low + up)).astype(np.int64)
 
 
 def size_problem(vertices, layers):

@@ -128,7 +128,7 @@ def positions_stream():
 def interpolated_stream():
     """Five layers of the 642-vertex sphere squashed and twisted a little more each time, with
     10 % handles: layer 2 interpolates its handle offsets (flag 64), layer 1 is edited, and
-    layers 1–4 send their vertex ints against their neighbours' (flag 32)."""
+    layers 1, 2 and 4 send their vertex ints against their neighbours' (flag 32)."""
     S, F, frames = _twisted_sphere(5, 0.15, 0.05, 0.04)
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 3e-4, handle_fraction=0.1).data
 

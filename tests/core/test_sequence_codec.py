@@ -60,7 +60,7 @@ def test_unfolded_positions_are_sent_at_a_quarter_pixel_and_read_back_as_decoded
 
 
 def test_a_stream_whose_image_layers_save_less_than_the_positions_cost_drops_both(sphere, encoder):
-    """Here the image layers save 43 bytes by the estimate and the positions cost 694: the
+    """Here the image layers save 57 bytes by the estimate and the positions cost 694: the
     stream comes without either, smaller, and decodes to the same faces without positions."""
     frames = wobble(sphere[0])
     with_images, saved_bits = encoder._encode(frames, 1e-3)
@@ -390,7 +390,7 @@ def test_ints_against_the_neighbours_take_codes_learned_from_such_ints(sphere, e
         sc.decode_sequence(relabelled)
     monkeypatch.setattr(sc, "_count", lambda codes, ints, against=None: codes[0].add(ints))  # as in version 18
     unlearned = encoder.encode(frames, step)
-    assert len(encoded.data) < len(unlearned.data)  # measured: 4,868 against 4,923 bytes
+    assert len(encoded.data) < len(unlearned.data)  # measured: 4,871 against 4,927 bytes
 
 
 @pytest.mark.parametrize("weight", [0, 9])
@@ -836,8 +836,8 @@ def test_activity_ranks_the_vertices_by_their_last_three_blocks():
 
 
 def jiggling_ints(n, seed):
-    """Vertex ints (3n,) whose magnitudes grow with the vertex index, as the activity
-    ``_activity_of(jiggling_ints(n, s))`` expects."""
+    """Vertex ints (3n,) of Laplacian noise whose scale grows with the vertex index, so that an
+    activity of earlier such ints ranks the vertices as the next ones' magnitudes do."""
     scale = np.repeat(np.geomspace(0.2, 40, n), 3)
     return np.random.default_rng(seed).laplace(0, scale).round().astype(np.int64)
 
@@ -889,7 +889,7 @@ def test_jiggling_layers_send_their_ints_by_their_vertices_activity(sphere, enco
         sc.decode_sequence(relabelled)
     monkeypatch.setattr(sc.Activity, "classes", lambda self, n: None)  # as in version 19
     plain = encoder.encode(frames, step, handle_fraction=0.0)
-    assert len(encoded.data) < 0.97 * len(plain.data)  # measured: 5,701 against 5,951 bytes
+    assert len(encoded.data) < 0.97 * len(plain.data)  # measured: 5,733 against 6,005 bytes
 
 
 def test_a_sparse_layer_drops_triples_worth_less_than_the_triple_gain():
@@ -905,6 +905,32 @@ def test_a_sparse_layer_drops_triples_worth_less_than_the_triple_gain():
     q = sc._vertex_ints(y)
     assert np.count_nonzero(q.any(axis=1)) < sc.SPARSE_SHARE * len(q)
     assert np.abs(y - q).max() <= sc.ERROR_BOUND and np.abs(y - q).max() > sc.DEAD_ZONE  # the bound is tight
+
+
+def test_a_dense_layer_of_large_residuals_rounds_them_to_the_nearest_int():
+    """Its magnitudes cost about the same bits each, so the threshold between two of them is
+    within a few hundredths of a half step, where the dead zone's is 0.65."""
+    x = np.random.default_rng(21).uniform(-20, 20, (1000, 3))
+    q = sc._vertex_ints(x)
+    inside = np.abs(x) < 19  # magnitude 20 is rare: a larger step up in bits
+    assert np.mean(q == np.rint(x)) > 0.97 and np.mean(sc._dead_zone(x, sc.DEAD_ZONE) == np.rint(x)) < 0.9
+    assert np.abs(x - q)[inside].max() < 0.55 and np.abs(x - q).max() <= sc.DEAD_ZONE
+
+
+@pytest.mark.parametrize("scale, threshold", [
+    (0.9, 0.594),  # 51 % of the ints 0, 33 % ±1: a ±1 costs log2(51 / 33) + 1 (its sign) = 1.63 bits more
+    (0.45, 0.65),  # 76 % and 21 %: 2.86 bits more, and 0.5 + 2.86 · RATE_WEIGHT / 2 passes the dead zone
+])
+def test_rounding_by_rate_moves_the_zero_threshold_by_what_a_nonzero_int_costs(scale, threshold):
+    x = np.random.default_rng(22).laplace(0, scale, (1000, 3))
+    dead_zoned = sc._dead_zone(x, sc.DEAD_ZONE)
+    q = sc._rounded_by_rate(x, dead_zoned)
+    magnitude = np.abs(x)
+    assert (q[magnitude < threshold - 0.01] == 0).all() and (q[(magnitude > threshold + 0.01) & (magnitude < 1)] != 0).all()
+    assert np.abs(x - q).max() <= sc.DEAD_ZONE <= sc.ERROR_BOUND
+    # a dense layer of such small ints keeps the dead zone: runs and triples price them
+    assert np.count_nonzero(dead_zoned.any(axis=1)) >= sc.SPARSE_SHARE * len(x)
+    np.testing.assert_array_equal(sc._vertex_ints(x), dead_zoned)
 
 
 def test_learned_codes_restart_at_each_intra_layer(sphere, encoder):

@@ -156,5 +156,5 @@ def test_the_unmutated_streams_decode():
     assert len(decode_sequence(stream("positions")).frames) == 4
     flags = [body[0] for kind, body, _ in owv_stream.read_chunks(stream("interpolated")) if kind == "FRAM"]
     assert flags[1] & sequence_codec._HANDLES and flags[2] & sequence_codec._INTERPOLATED
-    assert [f & sequence_codec._POSITIONS for f in flags] == [0, 32, 32, 32, 32]  # ints on their neighbours'
+    assert [f & sequence_codec._POSITIONS for f in flags] == [0, 32, 32, 0, 32]  # ints on their neighbours'
     assert len(decode_sequence(stream("interpolated")).frames) == 5
