@@ -144,15 +144,22 @@ def test_a_sequence_stream_with_predicted_positions_decodes_as_it_did(version):
     assert flags == POSITIONED_FLAGS[version]  # the intra layer's positions predicted across the mesh (32)
 
 
+def _layers_decoded_through(unpacker, path, monkeypatch):
+    """Decode the golden stream at ``path`` as it did, and list the layers whose blocks went
+    through ``sequence_codec``'s ``unpacker`` (a function of ``blob, count, what, …``)."""
+    layers = []
+    unpack = getattr(sequence_codec, unpacker)
+    monkeypatch.setattr(sequence_codec, unpacker, lambda blob, count, what, *rest: (
+        layers.append(int(what.split()[1])), unpack(blob, count, what, *rest))[1])
+    decoded = sequence_codec.decode_sequence(path.read_bytes())
+    np.testing.assert_allclose(decoded.frames, np.load(f"{path}.npz")["frames"], rtol=0, atol=1e-9)
+    return layers
+
+
 @pytest.mark.parametrize("version", BUMPY)
 def test_a_sequence_stream_with_ints_against_the_neighbours_in_learned_codes_decodes_as_it_did(version, monkeypatch):
+    in_learned_codes = _layers_decoded_through("_unpack_learned", bumpy(version), monkeypatch)
     data = bumpy(version).read_bytes()
-    in_learned_codes = []
-    unpack = sequence_codec._unpack_learned
-    monkeypatch.setattr(sequence_codec, "_unpack_learned", lambda blob, count, what, *rest: (
-        in_learned_codes.append(int(what.split()[1])), unpack(blob, count, what, *rest))[1])
-    decoded = sequence_codec.decode_sequence(data)
-    np.testing.assert_allclose(decoded.frames, np.load(f"{bumpy(version)}.npz")["frames"], rtol=0, atol=1e-9)
     flags = [sequence_codec._frame_flags(payload, version) for kind, payload, _ in owv_stream.read_chunks(data) if kind == "FRAM"]
     against = {k for k, f in enumerate(flags) if f & 32 and not f & 1}
     assert against & set(in_learned_codes) == BUMPY_IN_LEARNED_CODES[version]
@@ -160,14 +167,7 @@ def test_a_sequence_stream_with_ints_against_the_neighbours_in_learned_codes_dec
 
 @pytest.mark.parametrize("version", JIGGLY)
 def test_a_sequence_stream_with_ints_by_activity_decodes_as_it_did(version, monkeypatch):
-    data = jiggly(version).read_bytes()
-    by_activity = []
-    unpack = sequence_codec._unpack_by_activity
-    monkeypatch.setattr(sequence_codec, "_unpack_by_activity", lambda blob, count, what, *rest: (
-        by_activity.append(int(what.split()[1])), unpack(blob, count, what, *rest))[1])
-    decoded = sequence_codec.decode_sequence(data)
-    np.testing.assert_allclose(decoded.frames, np.load(f"{jiggly(version)}.npz")["frames"], rtol=0, atol=1e-9)
-    assert by_activity == JIGGLY_BY_ACTIVITY[version]
+    assert _layers_decoded_through("_unpack_by_activity", jiggly(version), monkeypatch) == JIGGLY_BY_ACTIVITY[version]
 
 
 @pytest.mark.parametrize("relabelled, reason", [(5, "integer block of unknown kind 32"),
