@@ -103,15 +103,20 @@ def learned_stream():
     return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 1e-2, handle_fraction=0.0).data
 
 
+def jiggle(V, layers=6, seed=1, noise=0.01):
+    """Layers (layers, n, 3) of a sphere ``V`` (n, 3) whose vertices jiggle at random, most near
+    its north pole: residuals no prediction removes, larger where they were larger before."""
+    rng = np.random.default_rng(seed)
+    amplitude = noise * np.exp(4 * (V[:, 2] - 1))
+    return np.stack([V] + [V + amplitude[:, None] * rng.normal(size=V.shape) for _ in range(layers - 1)])
+
+
 def activity_stream():
-    """Six layers of the 642-vertex sphere jiggling at random, most near its north pole, at a fine
-    step: layers 2–5 send their vertex ints in Rice codes by their vertices' activity in the layers
-    before (integer block kind 0x23, format version 20)."""
+    """Six layers of the 642-vertex sphere jiggling (:func:`jiggle`) at a fine step: layers 2–5
+    send their vertex ints in Rice codes by their vertices' activity in the layers before
+    (integer block kind 0x23, format version 20)."""
     S, F = icosphere(3)
-    rng = np.random.default_rng(1)
-    amplitude = 0.01 * np.exp(4 * (S[:, 2] - 1))
-    frames = np.stack([S] + [S + amplitude[:, None] * rng.normal(size=S.shape) for _ in range(5)])
-    return sequence_encoder(S, F, S, len(S), size=33).encode(frames, 3e-4, handle_fraction=0.0).data
+    return sequence_encoder(S, F, S, len(S), size=33).encode(jiggle(S), 3e-4, handle_fraction=0.0).data
 
 
 def positions_stream():

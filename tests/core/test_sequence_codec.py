@@ -868,12 +868,7 @@ def test_hostile_blocks_by_activity_are_refused(ks, tail, message):
         sc._unpack_ints(sc.Reader(block, "test"), 24, activity=_activity_of(np.arange(24)))
 
 
-def jiggle(V, layers=6, seed=1, noise=0.01):
-    """Layers (layers, n, 3) of a sphere whose vertices jiggle at random, most near its north pole:
-    residuals no prediction removes, larger where they were larger before."""
-    rng = np.random.default_rng(seed)
-    amplitude = noise * np.exp(4 * (V[:, 2] - 1))
-    return np.stack([V] + [V + amplitude[:, None] * rng.normal(size=V.shape) for _ in range(layers - 1)])
+jiggle = fuzz.jiggle  # the golden jiggle stream's layers, and the fuzz seed's
 
 
 def test_jiggling_layers_send_their_ints_by_their_vertices_activity(sphere, encoder, monkeypatch):
