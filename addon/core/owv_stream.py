@@ -21,8 +21,8 @@ VERSION = 20  # 2: compact MESH chunk, sequence streams; 3: MESH positions acros
 # MESH symbols' coding named (Huffman-coded threes) and neighbour walk orders, HNDL lists as Rice-coded gaps;
 # 18: inter layers' vertex ints may be sent against a weighted mean of their earlier neighbours';
 # 19: those ints in codes learned from the group's earlier blocks of them;
-# 20: inter layers' vertex ints in classes by their vertices' activity in the group's earlier layers
-READABLE = tuple(range(4, VERSION + 1))  # version 4 to 19 streams still decode exactly as they did
+# 20: inter layers' vertex ints in Rice codes by their vertices' class of activity in the group's earlier layers
+READABLE = tuple(range(4, VERSION + 1))  # streams of every version from 4 on still decode exactly as they did
 MAX_CHUNK = 1 << 30
 
 

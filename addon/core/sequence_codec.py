@@ -52,7 +52,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
-from . import compress, handle_interpolation, huffman, mesh_chunk, model_layers, owv_stream, rice, varint, wavelet_codec
+from . import (compress, handle_interpolation, int_blocks, mesh_chunk, model_layers, owv_stream, rice, varint,
+               wavelet_codec)
 from .bake import readback_matrix_uv
 from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal, sequence_errors
@@ -115,6 +116,8 @@ _INTERPOLATED_HANDLES = 12  # the first whose handle layers may interpolate thei
 _HALF_STEP_INTERPOLATION = 13  # the first whose interpolated offsets are in INTERPOLATED_STEP_RATIO steps
 _HANDLES_BY_KIND = 15  # the first whose HNDL chunk may list edited and interpolated layers' handles apart
 _STEP_SCHEDULES = 16  # the first whose layers may scale the header's step (FRAM flag 128 and a byte of eighths)
+_COMPACT_LAYERS = 17  # the first whose FRAM heads are compact, whose layers' last block runs to the chunk's end,
+# whose inter layers' vertex residuals may take learned codes and whose HNDL lists are Rice-coded gaps
 _NEIGHBOUR_INTS = 18  # the first whose inter layers may send their vertex ints against their neighbours'
 # (flag _POSITIONS and a byte of the weight in eighths; parallelogram.NeighbourMeans)
 NEIGHBOUR_WEIGHTS = (3, 4, 5, 6, 7)  # the weights, in eighths, whose entropy estimates the encoder compares
@@ -241,385 +244,6 @@ class DecodedSequence:
 def is_sequence_stream(data):
     """Whether a stream's first chunk is a sequence header (the decoders check everything else)."""
     return bytes(data[:4]) == owv_stream.MAGIC and bytes(data[6:10]) == b"SEQH"
-
-
-# --- ints ↔ bytes --------------------------------------------------------------------------
-
-_RICE = 0x10  # kind byte of a Rice-coded block; 1, 2, 4 are LZMA blocks of that integer width
-_TRIPLES = 0x20  # kind byte of a block of Huffman-coded triples (format version 6)
-_GROUP, _RADIUS = 3, 1  # values per Huffman symbol, and the largest magnitude it spells out
-_BASE = 2 * _RADIUS + 1  # values a symbol's digit spells out
-_ESCAPE = _BASE ** _GROUP  # the symbol of a triple with a larger value (27)
-_RUNS = 0x21  # kind byte of a block of zero-triple runs and the triples between them (format version 13)
-_LEARNED_RUNS = 0x22  # kind byte of a block of runs in codes learned from the layers before (format version 17)
-_BY_ACTIVITY = 0x23  # kind byte of vertex ints in Rice codes by their vertices' class of activity (format version 20)
-PLAIN_KINDS = frozenset((1, 2, 4, _RICE))
-_RUN_BLOCKS = 13  # the first format version whose integer blocks may be runs
-_COMPACT_BLOCKS = 14  # the first whose blocks send varint lengths and leave their codes' bit counts implied
-_COMPACT_LAYERS = 17  # the first whose FRAM heads are compact, whose layers' last block runs to the chunk's end,
-# whose inter layers' vertex residuals may take learned codes and whose HNDL lists are Rice-coded gaps
-LEARNED_RUN_CAP = 24  # runs of this many zero triples or more take the learned run code's escape symbol
-ACTIVITY_LAYERS = 3  # the group's last blocks of vertex ints whose magnitudes make a vertex's activity
-ACTIVITY_CLASSES = 8  # the classes of equal size, by activity, each with its Rice parameter in a block by activity
-
-
-def block_kinds(version):
-    """The integer-block kinds a stream of format ``version`` may hold."""
-    return PLAIN_KINDS | ({_TRIPLES} if version >= 6 else set()) | ({_RUNS} if version >= _RUN_BLOCKS else set())
-
-
-def _block(kind, packed, last=False):
-    """An integer block: its kind byte, the payload's length as a varint (unless the block is
-    the ``last`` of its chunk, which implies it; format version 17), the payload."""
-    return bytes([kind]) + (b"" if last else varint.encode([len(packed)])) + packed
-
-
-def _pack_ints(values, kinds=block_kinds(owv_stream.VERSION), escapes=PLAIN_KINDS, learned=None, last=False,
-               activity=None):
-    """Signed ints (k,) → an integer block (:func:`_block`) of whichever of ``kinds`` (Rice
-    always among them) is smallest: raw LZMA2 of the narrowest little-endian array, a Rice
-    code of the zigzagged values, or (k a multiple of 3) a Huffman code of the triples
-    (:func:`_pack_huffman`) or the runs of zero triples (:func:`_pack_runs`), or those runs in
-    the codes ``learned`` (:class:`LearnedCodes`, None: not tried) gives (:func:`_pack_learned`),
-    or in Rice codes by the classes of the :class:`Activity` ``activity`` (None: not tried;
-    :func:`_pack_by_activity`).
-    ``escapes``: the kinds a Huffman block's escaped triples may take; ``last``: see :func:`_block`."""
-    values = np.asarray(values, dtype=np.int64).ravel()
-    peak = int(np.abs(values).max()) if values.size else 0
-    width = 1 if peak < 2 ** 7 else 2 if peak < 2 ** 15 else 4
-    if peak >= 2 ** 31:
-        raise ValueError("a quantized value does not fit 32 bits; the quantizer step is far too small")
-    packed = varint.pack(values.astype(f"<i{width}").tobytes(), width) if width in kinds else None
-    zigzagged = varint.zigzag(values)
-    k, bits = rice.best_k(zigzagged)
-    if packed is None or bits // 8 + 3 < len(packed):  # its k byte and up to 2 bytes of padding bound it
-        width, packed = _RICE, rice.encode(zigzagged, k)
-    # a Huffman block spends at least a bit per triple, its code lengths and an escapes block
-    if _TRIPLES in kinds and values.size % _GROUP == 0 and values.size / _GROUP / 8 + 17 < len(packed):
-        coded = _pack_huffman(values, escapes)
-        if len(coded) < len(packed):
-            width, packed = _TRIPLES, coded
-    if _RUNS in kinds and values.size % _GROUP == 0:
-        coded = _pack_runs(values)
-        if coded is not None and len(coded) < len(packed):
-            width, packed = _RUNS, coded
-    if learned is not None and values.size % _GROUP == 0:
-        coded = _pack_learned(values, learned)
-        if len(coded) < len(packed):
-            width, packed = _LEARNED_RUNS, coded
-    if activity is not None and values.size % _GROUP == 0:
-        coded = _pack_by_activity(values, activity.classes(values.size // _GROUP), len(packed))
-        if coded is not None:
-            width, packed = _BY_ACTIVITY, coded
-    return _block(width, packed, last)
-
-
-def _triple_symbols(t):
-    """Triples (m, 3) → (their Huffman symbols (m,): 0…26 for values in −1…1, ``_ESCAPE`` for
-    any other, and which are escaped (m,))."""
-    escaped = (np.abs(t) > _RADIUS).any(axis=1)
-    digits = np.where(escaped[:, None], 0, t + _RADIUS)
-    return np.where(escaped, _ESCAPE, digits @ _BASE ** np.arange(_GROUP - 1, -1, -1)), escaped
-
-
-def _symbol_triples(symbols):
-    """Inverse of :func:`_triple_symbols` for the triples it spells out (escaped ones: zeros)."""
-    return np.where((symbols == _ESCAPE)[:, None], 0,
-                    symbols[:, None] // _BASE ** np.arange(_GROUP - 1, -1, -1) % _BASE - _RADIUS)
-
-
-def _runs_of(values):
-    """``values`` (3m,) → (the indices (j,) of its nonzero triples, the runs (j,) of zero
-    triples before each)."""
-    kept = np.flatnonzero(values.reshape(-1, _GROUP).any(axis=1))
-    return kept, np.diff(kept, prepend=-1) - 1
-
-
-class LearnedCodes:
-    """Huffman codes for a layer's vertex residuals, learned from the layers coded before it
-    (format version 17): the counts of the run lengths (``LEARNED_RUN_CAP`` and more: one
-    escape symbol) and of the nonzero triples' symbols in the vertex residuals of the inter
-    layers of its group coded at the same step, each count plus one so that every symbol has
-    a code. Encoder and decoder keep the same counts, so a block in these codes sends no table.
-    From version 19 a second set counts the ints sent against the neighbours' apart
-    (:func:`_learned_codes`): cow 30,673 → 30,578 bytes at Draco 8-bit's psnr, cactus 24,339 →
-    24,193 at 10-bit's, under rate control.
-
-    A group's residuals keep much the same statistics layer to layer, and a table per block
-    cost the elastic cow's at Draco 8-bit's psnr 14 bytes of every 340 (its runs' Rice codes
-    3,630 bytes against 2,963 of entropy, its triples' Huffman codes 4,013 against 3,268)."""
-
-    def __init__(self):
-        self.runs = np.zeros(LEARNED_RUN_CAP + 1, dtype=np.int64)
-        self.triples = np.zeros(_ESCAPE + 1, dtype=np.int64)
-        self._lengths = None
-
-    def add(self, values):
-        """Count a coded layer's vertex residual ints (3n,)."""
-        values = np.asarray(values).ravel()
-        kept, runs = _runs_of(values)
-        self.runs += np.bincount(np.minimum(runs, LEARNED_RUN_CAP), minlength=LEARNED_RUN_CAP + 1)
-        symbols, _ = _triple_symbols(values.reshape(-1, _GROUP)[kept])
-        self.triples += np.bincount(symbols, minlength=_ESCAPE + 1)
-        self._lengths = None
-
-    def lengths(self):
-        """The code lengths (LEARNED_RUN_CAP + 1,) of the runs and (28,) of the triples."""
-        if self._lengths is None:
-            self._lengths = huffman.code_lengths(self.runs + 1), huffman.code_lengths(self.triples + 1)
-        return self._lengths
-
-
-def _pack_learned(values, learned):
-    """The runs of zero triples of ``values`` (3m,) and the triples between them in the codes
-    of ``learned``. Layout: the count j of nonzero triples (varint), the escaped triples' integer
-    block, the block of the escaped runs less ``LEARNED_RUN_CAP``, the triples' codes' length
-    (varint), their codes (MSB first, zero-padded to a byte), then the runs' codes to the
-    block's end."""
-    t = values.reshape(-1, _GROUP)
-    kept, runs = _runs_of(values)
-    symbols, escaped = _triple_symbols(t[kept])
-    run_lengths, triple_lengths = learned.lengths()
-    _, triple_codes = huffman.encode(symbols, triple_lengths)
-    _, run_codes = huffman.encode(np.minimum(runs, LEARNED_RUN_CAP), run_lengths)
-    return (varint.encode([len(kept)]) + _pack_ints(t[kept][escaped], PLAIN_KINDS)
-            + _pack_ints(runs[runs >= LEARNED_RUN_CAP] - LEARNED_RUN_CAP, PLAIN_KINDS)
-            + varint.encode([len(triple_codes)]) + triple_codes + run_codes)
-
-
-class Activity:
-    """Each vertex's activity in its group (format version 20): the sum of the magnitudes of its
-    ints, as sent, in the group's last ``ACTIVITY_LAYERS`` blocks of vertex ints (any step, any
-    kind), which encoder and decoder both keep.
-
-    Where a temporal prediction misses stays much the same from layer to layer (the cow's jiggling
-    belly), so one code for a whole layer's ints fits none of its vertices well. At gltfpack's
-    psnr the elastic cow's activity correlates with the next layer's magnitudes at 0.45–0.61;
-    format 19's inter vertex ints there take 115,348 bytes as Rice codes with a k per class of
-    eight by activity, against 122,175 in their blocks, and under rate control its stream goes
-    148,526 → 141,655 bytes."""
-
-    def __init__(self):
-        self.recent = []  # the last blocks' (n,) sums of |ints| per vertex, oldest first
-        self._classes = None
-
-    def add(self, sent):
-        """Take a coded layer's vertex ints (n, 3) as sent (against their neighbours' or not)."""
-        self.recent = (self.recent + [np.abs(sent).reshape(-1, _GROUP).sum(axis=1)])[-ACTIVITY_LAYERS:]
-        self._classes = None
-
-    def classes(self, n):
-        """The class (n,) of each of ``n`` vertices, ``⌊rank · ACTIVITY_CLASSES / n⌋`` by their
-        rank in activity (lowest first, ties by index); None before the group's first block or for
-        fewer than ``ACTIVITY_CLASSES`` vertices."""
-        if not self.recent or n < ACTIVITY_CLASSES or len(self.recent[0]) != n:
-            return None
-        if self._classes is None:
-            order = np.argsort(sum(self.recent), kind="stable")
-            self._classes = np.empty(n, dtype=np.int64)
-            self._classes[order] = np.arange(n) * ACTIVITY_CLASSES // n
-        return self._classes
-
-
-def _pack_by_activity(values, classes, limit):
-    """The zigzagged ``values`` (3n,) as a Rice code whose ``k`` is that of their vertex's class
-    in ``classes`` (n,), each class's best: ``ACTIVITY_CLASSES`` bytes of k, then
-    :func:`rice.encode_widths`'s streams, in vertex order. None without ``classes`` or unless
-    shorter than ``limit`` bytes."""
-    if classes is None:
-        return None
-    zigzagged = varint.zigzag(values)
-    by_value = np.repeat(classes, _GROUP)
-    best = [rice.best_k(zigzagged[by_value == c]) for c in range(ACTIVITY_CLASSES)]
-    ks = np.array([k for k, _ in best], dtype=np.int64)
-    remainder_bits = int(ks[by_value].sum())
-    unary_bits = sum(bits for _, bits in best) - remainder_bits
-    if ACTIVITY_CLASSES + (unary_bits + 7) // 8 + (remainder_bits + 7) // 8 >= limit:
-        return None
-    return bytes(ks.astype(np.uint8)) + rice.encode_widths(zigzagged, ks[by_value])
-
-
-def _pack_huffman(values, escapes=PLAIN_KINDS):
-    """Each triple of consecutive values (a vertex's or coefficient's x, y, z) as one
-    canonical Huffman symbol: the 27 triples of values in −1…1, and an escape whose triples
-    follow as an integer block of their own.
-
-    LZMA's fast-adapting bit models and Rice's whole bits both stay far above the entropy of
-    quantized residuals; a static code over whole triples comes within a few percent of it
-    (elastic cow's vertex residuals at Draco 8-bit's psnr: order-0 entropy 32.6 KB, LZMA
-    42.5 KB, triples 33.8 KB; a radius of 2, or single values within ±7, gained < 0.2 % at
-    finer steps). Layout: 14 bytes of 4-bit code lengths (two symbols per byte, high nibble
-    first), the escaped triples' block, then the codes (MSB first, zero-padded to a byte) to
-    the block's end, which implies their bit count (before format version 14: a u32 bit count
-    and the codes came before the escapes)."""
-    t = values.reshape(-1, _GROUP)
-    symbols, escaped = _triple_symbols(t)
-    lengths = huffman.code_lengths(np.bincount(symbols, minlength=_ESCAPE + 1))  # 28: whole bytes of nibbles
-    _, codes = huffman.encode(symbols, lengths)
-    return huffman.pack_lengths(lengths) + _pack_ints(t[escaped], escapes) + codes
-
-
-def _pack_runs(values):
-    """The triples of ``values`` (a vertex's x, y, z) as the runs of all-zero triples before
-    each other triple, Rice coded, and those triples as an integer block of their own.
-
-    A Huffman code spends at least a bit on every triple, and sparse residuals are mostly zero
-    triples: at Draco 8-bit's psnr 82 % of the elastic cow's vertices have none to send, and its
-    vertex residuals took 19.3 KB as triples against 14.2 KB of order-0 entropy; the same
-    layers as runs, 16.5 KB. Layout: the count m of nonzero triples (varint), their integer
-    block (Huffman triples at most), then the runs' :func:`rice.encode` to the block's end
-    (before format version 14: u32 m, the runs' u32 length and code, then the triples).
-
-    None when over half the triples are nonzero (Huffman triples then cost less). The nonzero
-    triples are never tried with LZMA, which seldom wins on them: its calls are the encoder's
-    largest cost."""
-    t = values.reshape(-1, _GROUP)
-    kept, runs = _runs_of(values)
-    if 2 * len(kept) > len(t):
-        return None
-    return (varint.encode([len(kept)]) + _pack_ints(t[kept], {_RICE, _TRIPLES}, escapes={_RICE})
-            + rice.encode(runs, rice.best_k(runs)[0]))
-
-
-def _unpack_huffman(blob, count, what, version):
-    if count % _GROUP:
-        raise OwvError(f"{what} chunk has a Huffman block of triples for {count} values")
-    r = Reader(blob, what)
-    lengths = huffman.unpack_lengths(r.take((_ESCAPE + 2) // 2))
-    if version >= _COMPACT_BLOCKS:  # the escapes' block first, decoded once the codes say how many
-        escapes = Reader(r.block(), what)
-        bit_count, codes = None, r.take(len(blob) - r.offset)
-    else:
-        (bit_count,) = r.unpack("<I")
-        codes, escapes = r.take((bit_count + 7) // 8), r
-    try:
-        symbols = huffman.decode(codes, bit_count, count // _GROUP, lengths)
-    except ValueError as error:
-        raise OwvError(f"{what} chunk: {error}") from None
-    t = _symbol_triples(symbols)
-    escaped = symbols == _ESCAPE
-    t[escaped] = _unpack_ints(escapes, _GROUP * int(escaped.sum()), version, PLAIN_KINDS).reshape(-1, _GROUP)
-    if r.offset != len(blob) or escapes.offset != len(escapes.data):
-        raise OwvError(f"{what} chunk has bytes after a Huffman block's escaped triples")
-    return t.ravel()
-
-
-def _unpack_runs(blob, count, what, version):
-    if count % _GROUP:
-        raise OwvError(f"{what} chunk has a block of runs for {count} values")
-    r = Reader(blob, what)
-    triples = count // _GROUP
-    compact = version >= _COMPACT_BLOCKS
-    kept = r.varint() if compact else r.unpack("<I")[0]
-    if kept > triples:
-        raise OwvError(f"{what} chunk has a block of {kept} runs for {triples} triples")
-    if compact:
-        nonzero = _unpack_ints(r, _GROUP * kept, version, PLAIN_KINDS | {_TRIPLES})
-    try:
-        runs = rice.decode(r.take(len(blob) - r.offset) if compact else r.blob(), kept, compact)
-    except ValueError as error:
-        raise OwvError(f"{what} chunk: {error}") from None
-    ends = _run_ends(runs, triples, what)
-    if not compact:
-        nonzero = _unpack_ints(r, _GROUP * kept, version, PLAIN_KINDS | {_TRIPLES})
-    if r.offset != len(blob):
-        raise OwvError(f"{what} chunk has {len(blob) - r.offset} bytes after a block of runs")
-    return _place_triples(nonzero, ends, triples)
-
-
-def _run_ends(runs, triples, what):
-    """Where the triples after ``runs`` (j,) of zero triples lie, or OwvError past ``triples``."""
-    if len(runs) and runs.max() >= triples:
-        raise OwvError(f"{what} chunk has a run past its {triples} triples")
-    ends = np.cumsum(runs.astype(np.int64) + 1) - 1
-    if len(runs) and ends[-1] >= triples:
-        raise OwvError(f"{what} chunk has runs past its {triples} triples")
-    return ends
-
-
-def _place_triples(nonzero, ends, triples):
-    t = np.zeros((triples, _GROUP), dtype=np.int64)
-    t[ends] = nonzero.reshape(-1, _GROUP)
-    return t.ravel()
-
-
-def _unpack_learned(blob, count, what, version, learned):
-    if count % _GROUP:
-        raise OwvError(f"{what} chunk has a learned block of runs for {count} values")
-    r = Reader(blob, what)
-    triples = count // _GROUP
-    kept = r.varint()
-    if kept > triples:
-        raise OwvError(f"{what} chunk has a block of {kept} runs for {triples} triples")
-    escaped_triples, escaped_runs = Reader(r.block(), what), Reader(r.block(), what)
-    triple_codes = r.take(r.varint())
-    run_lengths, triple_lengths = learned.lengths()
-    try:
-        symbols = huffman.decode(triple_codes, None, kept, triple_lengths)
-        runs = huffman.decode(r.take(len(blob) - r.offset), None, kept, run_lengths)
-    except ValueError as error:
-        raise OwvError(f"{what} chunk: {error}") from None
-    nonzero = _symbol_triples(symbols)
-    escaped = symbols == _ESCAPE
-    nonzero[escaped] = _unpack_ints(escaped_triples, _GROUP * int(escaped.sum()), version,
-                                    PLAIN_KINDS).reshape(-1, _GROUP)
-    long = runs == LEARNED_RUN_CAP
-    extra = _unpack_ints(escaped_runs, int(long.sum()), version, PLAIN_KINDS)
-    if escaped_triples.offset != len(escaped_triples.data) or escaped_runs.offset != len(escaped_runs.data):
-        raise OwvError(f"{what} chunk has bytes after a learned block's escapes")
-    if (extra < 0).any() or not nonzero.any(axis=1).all():
-        raise OwvError(f"{what} chunk has a learned block with a negative run or a zero triple")
-    runs[long] += extra
-    return _place_triples(nonzero, _run_ends(runs, triples, what), triples)
-
-
-def _unpack_by_activity(blob, count, what, activity):
-    classes = activity.classes(count // _GROUP) if count % _GROUP == 0 else None
-    if classes is None:
-        raise OwvError(f"{what} chunk has a block by activity for {count} values, which its group's "
-                       "earlier layers do not class")
-    ks = np.frombuffer(blob, dtype=np.uint8, count=min(len(blob), ACTIVITY_CLASSES)).astype(np.int64)
-    if len(ks) < ACTIVITY_CLASSES or ks.max() > rice.MAX_K:
-        raise OwvError(f"{what} chunk has a block by activity without {ACTIVITY_CLASSES} Rice parameters "
-                       f"of at most {rice.MAX_K}")
-    try:
-        return varint.unzigzag(rice.decode_widths(blob[ACTIVITY_CLASSES:], np.repeat(ks[classes], _GROUP)))
-    except ValueError as error:
-        raise OwvError(f"{what} chunk: {error}") from None
-
-
-def _unpack_ints(reader, count, version=owv_stream.VERSION, kinds=None, learned=None, last=False, activity=None):
-    """Inverse of :func:`_pack_ints` for ``count`` values in a block of a stream of format
-    ``version``, of one of ``kinds`` (None: all that version knows) or, with ``learned``, in
-    its codes, or, with ``activity``, in Rice codes by its classes; ``last``: the block runs to the end of
-    ``reader``'s payload."""
-    (width,) = reader.unpack("<B")
-    allowed = block_kinds(version) if kinds is None else kinds
-    if (width not in allowed and not (width == _LEARNED_RUNS and learned is not None)
-            and not (width == _BY_ACTIVITY and activity is not None)):
-        raise OwvError(f"{reader.what} chunk has an integer block of unknown kind {width}")
-    compact = version >= _COMPACT_BLOCKS
-    if last:
-        blob = reader.take(len(reader.data) - reader.offset)
-    else:
-        blob = reader.take(reader.varint()) if compact else reader.blob()
-    if width == _TRIPLES:
-        return _unpack_huffman(blob, count, reader.what, version)
-    if width == _RUNS:
-        return _unpack_runs(blob, count, reader.what, version)
-    if width == _LEARNED_RUNS:
-        return _unpack_learned(blob, count, reader.what, version, learned)
-    if width == _BY_ACTIVITY:
-        return _unpack_by_activity(blob, count, reader.what, activity)
-    try:
-        if width == _RICE:
-            return varint.unzigzag(rice.decode(blob, count, compact))
-        raw = varint.unpack(blob, width * count)
-    except ValueError as error:
-        raise OwvError(f"{reader.what} chunk: {error}") from None
-    if len(raw) != width * count:
-        raise OwvError(f"{reader.what} chunk holds {len(raw) // width} values, expected {count}")
-    return np.frombuffer(raw, dtype=f"<i{width}").astype(np.int64)
 
 
 # --- prediction ----------------------------------------------------------------------------
@@ -1232,26 +856,27 @@ class SequenceEncoder:
             candidates.append((bits, ratio, (image_step, q, approximation), qv))
         bits, ratio, image, qv = min(candidates, key=lambda c: c[0])
         plain_codes, against_codes, activity = learned or (None, None, None)
-        vertex_block, weight, sent = _pack_ints(qv.ravel(), learned=plain_codes, last=True, activity=activity), 0, None
+        vertex_block = int_blocks.pack_ints(qv.ravel(), learned=plain_codes, last=True, activity=activity)
+        weight, sent = 0, None
         if not intra and self.neighbours is not None and NEIGHBOUR_WEIGHTS:  # or against the neighbours'
             estimate, eighths_of_mean, against = min(  # packed only if its estimate promises a gain
                 (_estimated_bits(r), w, r)
                 for w, r in zip(NEIGHBOUR_WEIGHTS, self.neighbours.residuals(qv, NEIGHBOUR_WEIGHTS)))
             if estimate < _estimated_bits(qv):
-                block = _pack_ints(against.ravel(), learned=against_codes, last=True, activity=activity)
+                block = int_blocks.pack_ints(against.ravel(), learned=against_codes, last=True, activity=activity)
                 if len(block) + 1 < len(vertex_block):
                     vertex_block, weight, sent = block, eighths_of_mean, against
         flags = ((_INTRA if intra else 0) | (_IMAGE if ratio else 0) | (_HANDLES if offsets is not None else 0)
                  | (_FINE if fine else 0) | (_SMOOTHED if smoothed else 0) | (_INTERPOLATED if interpolated else 0))
         payload = _layer_head(k, flags, eighths, weight)
         if coefficients.size:  # one column's three channels after another
-            payload += _pack_ints(coefficients.T)
+            payload += int_blocks.pack_ints(coefficients.T)
         if offsets is not None:
-            payload += _pack_ints(offsets.ravel())
+            payload += int_blocks.pack_ints(offsets.ravel())
         approximation = 0.0
         if image is not None:
             image_step, q, approximation = image
-            payload += struct.pack("<f", image_step) + _pack_ints(q)
+            payload += struct.pack("<f", image_step) + int_blocks.pack_ints(q)
         payload += vertex_block
         decoded = prediction + approximation + qv * step
         if intra and self.positions is not None:
@@ -1259,7 +884,7 @@ class SequenceEncoder:
             if np.abs(q).max(initial=0) <= MAX_MAGNITUDE:
                 q = q.astype(np.int64)
                 positions = (_layer_head(k, _INTRA | _POSITIONS | (_FINE if fine else 0), eighths)
-                             + _pack_ints(self.positions.residuals(q).ravel(), last=True))
+                             + int_blocks.pack_ints(self.positions.residuals(q).ravel(), last=True))
                 if len(positions) < len(payload):
                     return positions, prediction + q * step, 0.0, 0.0, (q, None)
         return payload, decoded, ratio, candidates[0][0] - bits, (qv, sent)
@@ -1310,14 +935,14 @@ def _frame_flags(payload, version=owv_stream.VERSION):
 def _learned_codes(learned, intra, eighths):
     """What a layer at ``eighths`` learns from its group's earlier layers, kept in ``learned``
     ({eighths: codes, None: activity}, which an intra layer empties: its group starts afresh):
-    the :class:`LearnedCodes` of plain vertex-int blocks at that step, those (format version
-    19) of blocks sent against the neighbours' ints, and the group's :class:`Activity` (format
+    the :class:`int_blocks.LearnedCodes` of plain vertex-int blocks at that step, those (format version
+    19) of blocks sent against the neighbours' ints, and the group's :class:`int_blocks.Activity` (format
     version 20); None for an intra layer."""
     if intra:
         learned.clear()
         return None
-    activity = learned.setdefault(None, Activity())
-    return learned.setdefault(eighths, (LearnedCodes(), LearnedCodes(), activity))
+    activity = learned.setdefault(None, int_blocks.Activity())
+    return learned.setdefault(eighths, (int_blocks.LearnedCodes(), int_blocks.LearnedCodes(), activity))
 
 
 def _count(codes, ints, against=None):
@@ -1697,7 +1322,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     elif refs:
         p = len(refs) + 3 + smoothed
         steps = _coefficient_steps(refs, frames, layer_step, used)
-        coefficients = _unpack_ints(r, 3 * p, version).reshape(p, 3).T * steps
+        coefficients = int_blocks.unpack_ints(r, 3 * p, version).reshape(p, 3).T * steps
     else:
         coefficients = np.zeros((3, 0))
     if not np.isfinite(coefficients).all():
@@ -1705,7 +1330,8 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
     step = layer_step * (KEY_STEP_RATIO if flags & _FINE else 1)
     if flags & _POSITIONS and intra:
         try:
-            q = flagged[0].positions(_unpack_ints(r, 3 * header.vertices, version, last=compact).reshape(-1, 3))
+            q = int_blocks.unpack_ints(r, 3 * header.vertices, version, last=compact)
+            q = flagged[0].positions(q.reshape(-1, 3))
         except ValueError as error:
             raise OwvError(f"layer {k}: {error}") from None
         if r.offset != len(payload):
@@ -1715,7 +1341,7 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
          else _apply_predictor(refs, frames, coefficients, used))
     if flags & _HANDLES:  # the pre-pass made sure the stream has handles and the layer is inter
         kind = "interpolated" if flags & _INTERPOLATED else "edited"
-        offsets = _unpack_ints(r, 3 * len(predictor.handles[kind]), version).reshape(-1, 3)
+        offsets = int_blocks.unpack_ints(r, 3 * len(predictor.handles[kind]), version).reshape(-1, 3)
         predict, ratio = predictor.predict, HANDLE_STEP_RATIO
         if kind == "interpolated":
             predict = predictor.interpolate
@@ -1730,14 +1356,15 @@ def _decode_layer(payload, k, header, lay, R, frames, model_coded, predictor, sm
         (image_step,) = r.unpack("<f")
         if not (np.isfinite(image_step) and image_step > 0):
             raise OwvError(f"layer {k} has an invalid image quantizer step")
-        q = _unpack_ints(r, lay.count, version)
+        q = int_blocks.unpack_ints(r, lay.count, version)
         V += R @ wavelet_codec.synthesize(q * float(image_step), lay, np.zeros(3))
     if codes is None or (neighbour_weight and version < _LEARNED_AGAINST):
         block_codes = None
     else:
         block_codes = codes[1 if neighbour_weight else 0]
     activity = codes[2] if codes is not None and version >= _BLOCKS_BY_ACTIVITY else None
-    q = against = _unpack_ints(r, 3 * header.vertices, version, learned=block_codes, last=compact, activity=activity)
+    q = against = int_blocks.unpack_ints(r, 3 * header.vertices, version, learned=block_codes, last=compact,
+                                         activity=activity)
     if neighbour_weight:
         try:
             q = flagged[1].undo(q.reshape(-1, 3), neighbour_weight)

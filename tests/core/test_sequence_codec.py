@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from addon.core import huffman, mesh_chunk, owv_stream, rice, varint
+from addon.core import huffman, int_blocks, mesh_chunk, owv_stream, rice, varint
 from addon.core import sequence_codec as sc
 from addon.core.bake import readback_matrix_uv
 from addon.core.close_holes import close_holes, fill_matrix
@@ -383,7 +383,7 @@ def test_ints_against_the_neighbours_take_codes_learned_from_such_ints(sphere, e
     encoded = encoder.encode(frames, step)
     np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
     learned_against = [k for k, (flags, kinds) in enumerate(fuzz.layer_block_kinds(encoded.data))
-                       if flags & sc._POSITIONS and not flags & sc._INTRA and kinds[-1] == sc._LEARNED_RUNS]
+                       if flags & sc._POSITIONS and not flags & sc._INTRA and kinds[-1] == int_blocks.LEARNED_RUNS]
     assert learned_against == [2, 4, 6, 7]
     relabelled = encoded.data[:4] + (18).to_bytes(2, "little") + encoded.data[6:]
     with pytest.raises(OwvError, match="unknown kind 34"):
@@ -577,16 +577,16 @@ def test_a_forged_header_is_refused_before_allocating(sphere, encoder):
 
 
 @pytest.mark.parametrize("values, kind", [
-    (np.random.default_rng(5).laplace(0, 1.5, 4000).round(), sc._RICE),  # noise-like residuals
+    (np.random.default_rng(5).laplace(0, 1.5, 4000).round(), int_blocks.RICE),  # noise-like residuals
     (np.zeros(4000), 1),  # runs: LZMA wins
     (np.repeat([3, -700, 12], 500), 2),
     (np.random.default_rng(5).laplace(0, 0.4, 4002).round(), 0x20),  # mostly −1, 0, 1: whole triples
     (np.r_[np.random.default_rng(6).laplace(0, 0.4, 2997).round(), [40, -300, 2]], 0x20),  # escapes
 ])
 def test_integer_blocks_pick_the_smaller_coder_and_round_trip(values, kind):
-    block = sc._pack_ints(values.astype(np.int64))
+    block = int_blocks.pack_ints(values.astype(np.int64))
     assert block[0] == kind
-    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values)), values)
+    np.testing.assert_array_equal(int_blocks.unpack_ints(sc.Reader(block, "test"), len(values)), values)
 
 
 def _huffman_parts(block):
@@ -602,7 +602,7 @@ def _v13_rice_block(values):
     """A version 13 Rice block: kind, u32 length, k and the u32 unary bit count, the codes."""
     zigzagged = varint.zigzag(values)
     coded = rice.encode(zigzagged, rice.best_k(zigzagged)[0], compact=False)
-    return bytes([sc._RICE]) + struct.pack("<I", len(coded)) + coded
+    return bytes([int_blocks.RICE]) + struct.pack("<I", len(coded)) + coded
 
 
 def _v13_huffman_block(block, triples):
@@ -612,9 +612,9 @@ def _v13_huffman_block(block, triples):
     nibbles = np.frombuffer(table, dtype=np.uint8).astype(np.int64)
     lengths = np.stack([nibbles >> 4, nibbles & 15], axis=1).ravel()
     symbols = huffman.decode(codes, None, triples, lengths)
-    escaped = sc._unpack_ints(sc.Reader(escapes, "test"), 3 * int((symbols == sc._ESCAPE).sum()))
+    escaped = int_blocks.unpack_ints(sc.Reader(escapes, "test"), 3 * int((symbols == int_blocks.ESCAPE).sum()))
     body = table + struct.pack("<I", int(lengths[symbols].sum())) + codes + _v13_rice_block(escaped)
-    return bytes([sc._TRIPLES]) + struct.pack("<I", len(body)) + body
+    return bytes([int_blocks.TRIPLES]) + struct.pack("<I", len(body)) + body
 
 
 def huffman_values():
@@ -624,35 +624,35 @@ def huffman_values():
 
 
 def test_hostile_huffman_blocks_are_refused():
-    block = sc._pack_ints(huffman_values())
-    assert block[0] == sc._TRIPLES
+    block = int_blocks.pack_ints(huffman_values())
+    assert block[0] == int_blocks.TRIPLES
     table, escapes, codes = _huffman_parts(block)
-    assert sc._block(sc._TRIPLES, table + escapes + codes) == block
+    assert int_blocks.block(int_blocks.TRIPLES, table + escapes + codes) == block
     with pytest.raises(OwvError, match="triples for 2999"):
-        sc._unpack_ints(sc.Reader(block, "test"), 2999)
+        int_blocks.unpack_ints(sc.Reader(block, "test"), 2999)
     for count in (2700, 3300):  # codes ending bytes early or late (not bits: the count is the header's)
         with pytest.raises(OwvError, match="Huffman block does not hold"):
-            sc._unpack_ints(sc.Reader(block, "test"), count)
+            int_blocks.unpack_ints(sc.Reader(block, "test"), count)
     for bad, message in [
             (table + escapes + codes[:-1], "Huffman block does not hold"),  # the last code cut
             (table + escapes + codes + b"\0", "ending in its last"),  # a byte after the codes
             (table + escapes[:1] + varint.encode([10 ** 6]) + escapes[2:] + codes, "too short"),  # escapes past the end
             (table + escapes[:1] + b"\x80\x00" + escapes[2:] + codes, "needless zero byte"),  # a length of 2 bytes for 0
-            (table + sc._block(sc._TRIPLES, sc._pack_huffman(np.array([9, 0, 0]))) + codes, "unknown kind 32")]:  # nested
+            (table + int_blocks.block(int_blocks.TRIPLES, int_blocks.pack_huffman(np.array([9, 0, 0]))) + codes, "unknown kind 32")]:  # nested
         with pytest.raises(OwvError, match=message):
-            sc._unpack_ints(sc.Reader(sc._block(sc._TRIPLES, bad), "test"), 3000)
+            int_blocks.unpack_ints(sc.Reader(int_blocks.block(int_blocks.TRIPLES, bad), "test"), 3000)
 
 
 def test_version_13_huffman_blocks_still_decode_and_are_refused_when_they_lie():
     values = huffman_values()
-    old = _v13_huffman_block(sc._pack_ints(values), 1000)
-    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(old, "test"), 3000, 13), values)
+    old = _v13_huffman_block(int_blocks.pack_ints(values), 1000)
+    np.testing.assert_array_equal(int_blocks.unpack_ints(sc.Reader(old, "test"), 3000, 13), values)
     with pytest.raises(OwvError):
-        sc._unpack_ints(sc.Reader(old, "test"), 3000, 14)
+        int_blocks.unpack_ints(sc.Reader(old, "test"), 3000, 14)
     lying = bytearray(old)
     lying[19:23] = (2 ** 32 - 1).to_bytes(4, "little")  # after kind, length and table: a bit count far past the block
     with pytest.raises(OwvError, match="too short"):
-        sc._unpack_ints(sc.Reader(bytes(lying), "test"), 3000, 13)
+        int_blocks.unpack_ints(sc.Reader(bytes(lying), "test"), 3000, 13)
 
 
 def sparse_triples(count, share, seed):
@@ -671,29 +671,29 @@ def sparse_triples(count, share, seed):
     np.r_[[0, 0, -1], np.zeros(2997, dtype=np.int64)],  # at the very start
 ])
 def test_mostly_zero_triples_pack_as_runs_and_round_trip(values):
-    block = sc._pack_ints(values)
-    assert block[0] == sc._RUNS
-    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values)), values)
+    block = int_blocks.pack_ints(values)
+    assert block[0] == int_blocks.RUNS
+    np.testing.assert_array_equal(int_blocks.unpack_ints(sc.Reader(block, "test"), len(values)), values)
 
 
 def test_runs_cost_less_than_whole_triples_on_sparse_triples():
     values = sparse_triples(3000, 0.15, 9)
-    triples = sc._pack_ints(values, sc.PLAIN_KINDS | {sc._TRIPLES})
-    assert triples[0] == sc._TRIPLES and len(sc._pack_ints(values)) < 0.85 * len(triples)
+    triples = int_blocks.pack_ints(values, int_blocks.PLAIN_KINDS | {int_blocks.TRIPLES})
+    assert triples[0] == int_blocks.TRIPLES and len(int_blocks.pack_ints(values)) < 0.85 * len(triples)
 
 
 def test_runs_are_tried_only_on_mostly_zero_triples_and_without_lzma_inside():
-    assert sc._pack_runs(sparse_triples(3000, 0.6, 11)) is None  # most triples nonzero: Huffman's
-    r = sc.Reader(sc._pack_runs(sparse_triples(3000, 0.15, 11)), "test")
+    assert int_blocks.pack_runs(sparse_triples(3000, 0.6, 11)) is None  # most triples nonzero: Huffman's
+    r = sc.Reader(int_blocks.pack_runs(sparse_triples(3000, 0.15, 11)), "test")
     r.varint()
-    assert r.block()[0] in (sc._RICE, sc._TRIPLES)  # the nonzero triples' block
+    assert r.block()[0] in (int_blocks.RICE, int_blocks.TRIPLES)  # the nonzero triples' block
 
 
 def test_runs_are_refused_before_version_13():
-    block = sc._pack_ints(sparse_triples(3000, 0.15, 10))
-    assert sc._unpack_ints(sc.Reader(block, "test"), 9000) is not None
+    block = int_blocks.pack_ints(sparse_triples(3000, 0.15, 10))
+    assert int_blocks.unpack_ints(sc.Reader(block, "test"), 9000) is not None
     with pytest.raises(OwvError, match="unknown kind 33"):
-        sc._unpack_ints(sc.Reader(block, "test"), 9000, 12)
+        int_blocks.unpack_ints(sc.Reader(block, "test"), 9000, 12)
 
 
 def _runs_block(kept, runs, triples, version):
@@ -704,14 +704,14 @@ def _runs_block(kept, runs, triples, version):
     if version == 13:
         coded = rice.encode(runs, rice.best_k(runs)[0], compact=False)
         body = struct.pack("<II", kept, len(coded)) + coded + _v13_rice_block(triples)
-        return bytes([sc._RUNS]) + struct.pack("<I", len(body)) + body
-    return sc._block(sc._RUNS, varint.encode([kept]) + sc._pack_ints(triples) + rice.encode(runs, rice.best_k(runs)[0]))
+        return bytes([int_blocks.RUNS]) + struct.pack("<I", len(body)) + body
+    return int_blocks.block(int_blocks.RUNS, varint.encode([kept]) + int_blocks.pack_ints(triples) + rice.encode(runs, rice.best_k(runs)[0]))
 
 
 @pytest.mark.parametrize("version", [13, 14])
 def test_hand_built_run_blocks_decode(version):
     block = _runs_block(2, [1, 0], [0, 1, 0, 0, 0, -2], version)
-    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), 9, version), [0, 0, 0, 0, 1, 0, 0, 0, -2])
+    np.testing.assert_array_equal(int_blocks.unpack_ints(sc.Reader(block, "test"), 9, version), [0, 0, 0, 0, 1, 0, 0, 0, -2])
 
 
 @pytest.mark.parametrize("version", [13, 14])
@@ -725,11 +725,11 @@ def test_hand_built_run_blocks_decode(version):
 ])
 def test_hostile_run_blocks_are_refused(kept, runs, triples, count, message, version):
     with pytest.raises(OwvError, match=message):
-        sc._unpack_ints(sc.Reader(_runs_block(kept, runs, triples, version), "test"), count, version)
+        int_blocks.unpack_ints(sc.Reader(_runs_block(kept, runs, triples, version), "test"), count, version)
 
 
 def _learned_from(*layers):
-    codes = sc.LearnedCodes()
+    codes = int_blocks.LearnedCodes()
     for values in layers:
         codes.add(values)
     return codes
@@ -738,11 +738,11 @@ def _learned_from(*layers):
 def test_learned_codes_count_runs_and_nonzero_triples():
     values = np.r_[[0, 0, 0] * 2, [1, 0, 0], [0, 0, 0] * 30, [0, -1, 5], [0, 0, 0]]
     codes = _learned_from(values)
-    assert codes.runs[2] == 1 and codes.runs[sc.LEARNED_RUN_CAP] == 1 and codes.runs.sum() == 2  # 30: an escape
-    assert codes.triples[2 * 9 + 1 * 3 + 1] == 1 and codes.triples[sc._ESCAPE] == 1 and codes.triples.sum() == 2
+    assert codes.runs[2] == 1 and codes.runs[int_blocks.LEARNED_RUN_CAP] == 1 and codes.runs.sum() == 2  # 30: an escape
+    assert codes.triples[2 * 9 + 1 * 3 + 1] == 1 and codes.triples[int_blocks.ESCAPE] == 1 and codes.triples.sum() == 2
     run_lengths, triple_lengths = codes.lengths()
     assert (run_lengths > 0).all() and (triple_lengths > 0).all()  # every symbol keeps a code
-    assert triple_lengths[sc._ESCAPE] < triple_lengths[0]
+    assert triple_lengths[int_blocks.ESCAPE] < triple_lengths[0]
 
 
 @pytest.mark.parametrize("values", [
@@ -752,10 +752,10 @@ def test_learned_codes_count_runs_and_nonzero_triples():
 ])
 def test_runs_in_learned_codes_round_trip(values):
     codes = _learned_from(sparse_triples(3000, 0.15, 13), sparse_triples(3000, 0.15, 14))
-    block = sc._block(sc._LEARNED_RUNS, sc._pack_learned(values, codes))
-    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values), learned=codes), values)
+    block = int_blocks.block(int_blocks.LEARNED_RUNS, int_blocks.pack_learned(values, codes))
+    np.testing.assert_array_equal(int_blocks.unpack_ints(sc.Reader(block, "test"), len(values), learned=codes), values)
     with pytest.raises(OwvError, match="unknown kind 34"):  # where no codes were learned
-        sc._unpack_ints(sc.Reader(block, "test"), len(values))
+        int_blocks.unpack_ints(sc.Reader(block, "test"), len(values))
 
 
 def clustered_triples(count, seed):
@@ -771,48 +771,48 @@ def clustered_triples(count, seed):
 
 def test_learned_codes_beat_a_block_with_its_own_tables_once_they_have_seen_a_layer():
     values = clustered_triples(500, 1)
-    block = sc._pack_ints(values, learned=_learned_from(clustered_triples(500, 2)))
-    assert block[0] == sc._LEARNED_RUNS and len(block) < 0.8 * len(sc._pack_ints(values))  # 340 against 452 bytes
-    assert sc._pack_ints(values, learned=sc.LearnedCodes())[0] != sc._LEARNED_RUNS  # nothing learned yet
+    block = int_blocks.pack_ints(values, learned=_learned_from(clustered_triples(500, 2)))
+    assert block[0] == int_blocks.LEARNED_RUNS and len(block) < 0.8 * len(int_blocks.pack_ints(values))  # 340 against 452 bytes
+    assert int_blocks.pack_ints(values, learned=int_blocks.LearnedCodes())[0] != int_blocks.LEARNED_RUNS  # nothing learned yet
 
 
 def _learned_block(kept, triple_symbols, runs, escaped_triples=(), escaped_runs=(), codes=None):
-    codes = codes or sc.LearnedCodes()
+    codes = codes or int_blocks.LearnedCodes()
     run_lengths, triple_lengths = codes.lengths()
     _, triple_codes = huffman.encode(np.asarray(triple_symbols, dtype=np.int64), triple_lengths)
-    _, run_codes = huffman.encode(np.minimum(np.asarray(runs, dtype=np.int64), sc.LEARNED_RUN_CAP), run_lengths)
-    body = (varint.encode([kept]) + sc._pack_ints(np.asarray(escaped_triples, dtype=np.int64), sc.PLAIN_KINDS)
-            + sc._pack_ints(np.asarray(escaped_runs, dtype=np.int64), sc.PLAIN_KINDS)
+    _, run_codes = huffman.encode(np.minimum(np.asarray(runs, dtype=np.int64), int_blocks.LEARNED_RUN_CAP), run_lengths)
+    body = (varint.encode([kept]) + int_blocks.pack_ints(np.asarray(escaped_triples, dtype=np.int64), int_blocks.PLAIN_KINDS)
+            + int_blocks.pack_ints(np.asarray(escaped_runs, dtype=np.int64), int_blocks.PLAIN_KINDS)
             + varint.encode([len(triple_codes)]) + triple_codes + run_codes)
-    return sc._block(sc._LEARNED_RUNS, body), codes
+    return int_blocks.block(int_blocks.LEARNED_RUNS, body), codes
 
 
 @pytest.mark.parametrize("kept, symbols, runs, escaped_triples, escaped_runs, count, message", [
     (1, [14], [3], (), (), 9, "run past its 3 triples"),  # a triple after 3 zero ones is the fourth
-    (1, [14], [sc.LEARNED_RUN_CAP], (), [-2], 300, "negative run"),
+    (1, [14], [int_blocks.LEARNED_RUN_CAP], (), [-2], 300, "negative run"),
     (1, [13], [0], (), (), 9, "zero triple"),  # 13: (0, 0, 0), which a run would have taken
-    (1, [sc._ESCAPE], [0], [5, 0, 0, 1, 0, 0], (), 9, "after a learned block's escapes|hold"),
+    (1, [int_blocks.ESCAPE], [0], [5, 0, 0, 1, 0, 0], (), 9, "after a learned block's escapes|hold"),
     (4, [14], [0], (), (), 9, "4 runs for 3 triples"),
     (1, [14], [0], (), (), 10, "learned block of runs for 10 values"),
 ])
 def test_hostile_learned_blocks_are_refused(kept, symbols, runs, escaped_triples, escaped_runs, count, message):
     block, codes = _learned_block(kept, symbols, runs, escaped_triples, escaped_runs)
     with pytest.raises(OwvError, match=message):
-        sc._unpack_ints(sc.Reader(block, "test"), count, learned=codes)
+        int_blocks.unpack_ints(sc.Reader(block, "test"), count, learned=codes)
 
 
 def test_a_learned_block_decoded_with_other_counts_is_refused_or_differs_but_never_crashes():
     values = sparse_triples(3000, 0.15, 17)
-    block = sc._block(sc._LEARNED_RUNS, sc._pack_learned(values, _learned_from(sparse_triples(3000, 0.3, 18))))
+    block = int_blocks.block(int_blocks.LEARNED_RUNS, int_blocks.pack_learned(values, _learned_from(sparse_triples(3000, 0.3, 18))))
     try:
-        other = sc._unpack_ints(sc.Reader(block, "test"), len(values), learned=_learned_from(values))
+        other = int_blocks.unpack_ints(sc.Reader(block, "test"), len(values), learned=_learned_from(values))
     except OwvError:
         return
     assert not np.array_equal(other, values)
 
 
 def _activity_of(*blocks):
-    activity = sc.Activity()
+    activity = int_blocks.Activity()
     for block in blocks:
         activity.add(np.asarray(block).reshape(-1, 3))
     return activity
@@ -826,7 +826,7 @@ def test_activity_ranks_the_vertices_by_their_last_three_blocks():
     np.testing.assert_array_equal(_activity_of(one, one, one).classes(8), activity.classes(8))
     np.testing.assert_array_equal(_activity_of(one[::-1], one, one, one).classes(8), activity.classes(8))  # 3 only
     np.testing.assert_array_equal(_activity_of(np.zeros((16, 3))).classes(16), np.arange(16) // 2)
-    assert sc.Activity().classes(8) is None  # a group's first inter layer
+    assert int_blocks.Activity().classes(8) is None  # a group's first inter layer
     assert _activity_of(one[:7]).classes(7) is None  # fewer vertices than classes
     learned = {}
     codes = sc._learned_codes(learned, False, 8)
@@ -845,15 +845,15 @@ def jiggling_ints(n, seed):
 def test_ints_in_rice_codes_by_activity_round_trip_and_beat_one_code():
     activity = _activity_of(jiggling_ints(2000, 1), jiggling_ints(2000, 2))
     values = jiggling_ints(2000, 3)
-    block = sc._pack_ints(values, activity=activity)
-    assert block[0] == sc._BY_ACTIVITY and len(block) < 0.9 * len(sc._pack_ints(values))
-    np.testing.assert_array_equal(sc._unpack_ints(sc.Reader(block, "test"), len(values), activity=activity), values)
+    block = int_blocks.pack_ints(values, activity=activity)
+    assert block[0] == int_blocks.BY_ACTIVITY and len(block) < 0.9 * len(int_blocks.pack_ints(values))
+    np.testing.assert_array_equal(int_blocks.unpack_ints(sc.Reader(block, "test"), len(values), activity=activity), values)
     with pytest.raises(OwvError, match="unknown kind 35"):  # where the layer has no activity
-        sc._unpack_ints(sc.Reader(block, "test"), len(values))
+        int_blocks.unpack_ints(sc.Reader(block, "test"), len(values))
     with pytest.raises(OwvError, match="do not class"):
-        sc._unpack_ints(sc.Reader(block, "test"), len(values), activity=sc.Activity())
+        int_blocks.unpack_ints(sc.Reader(block, "test"), len(values), activity=int_blocks.Activity())
     shuffled = _activity_of(np.random.default_rng(4).permutation(jiggling_ints(2000, 1).reshape(-1, 3)))
-    assert sc._pack_ints(values, activity=shuffled)[0] != sc._BY_ACTIVITY  # no pattern, no gain
+    assert int_blocks.pack_ints(values, activity=shuffled)[0] != int_blocks.BY_ACTIVITY  # no pattern, no gain
 
 
 @pytest.mark.parametrize("ks, tail, message", [
@@ -863,9 +863,9 @@ def test_ints_in_rice_codes_by_activity_round_trip_and_beat_one_code():
     ([0] * 8, b"\xff\xff\xff\x80", "holds 25 values, expected 24"),
 ])
 def test_hostile_blocks_by_activity_are_refused(ks, tail, message):
-    block = sc._block(sc._BY_ACTIVITY, bytes(ks) + tail)
+    block = int_blocks.block(int_blocks.BY_ACTIVITY, bytes(ks) + tail)
     with pytest.raises(OwvError, match=message):
-        sc._unpack_ints(sc.Reader(block, "test"), 24, activity=_activity_of(np.arange(24)))
+        int_blocks.unpack_ints(sc.Reader(block, "test"), 24, activity=_activity_of(np.arange(24)))
 
 
 jiggle = fuzz.jiggle  # the golden jiggle stream's layers, and the fuzz seed's
@@ -877,12 +877,12 @@ def test_jiggling_layers_send_their_ints_by_their_vertices_activity(sphere, enco
     frames, step = jiggle(sphere[0]), 3e-4
     encoded = encoder.encode(frames, step, handle_fraction=0.0)
     np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
-    by_activity = [k for k, (_, kinds) in enumerate(fuzz.layer_block_kinds(encoded.data)) if kinds[-1] == sc._BY_ACTIVITY]
+    by_activity = [k for k, (_, kinds) in enumerate(fuzz.layer_block_kinds(encoded.data)) if kinds[-1] == int_blocks.BY_ACTIVITY]
     assert by_activity == [2, 3, 4, 5]
     relabelled = encoded.data[:4] + (19).to_bytes(2, "little") + encoded.data[6:]
     with pytest.raises(OwvError, match="unknown kind 35"):
         sc.decode_sequence(relabelled)
-    monkeypatch.setattr(sc.Activity, "classes", lambda self, n: None)  # as in version 19
+    monkeypatch.setattr(int_blocks.Activity, "classes", lambda self, n: None)  # as in version 19
     plain = encoder.encode(frames, step, handle_fraction=0.0)
     assert len(encoded.data) < 0.97 * len(plain.data)  # measured: 5,733 against 6,005 bytes
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from addon.core import compress, owv_stream, sequence_codec
+from addon.core import compress, int_blocks, owv_stream, sequence_codec
 from addon.core.geometry_image import bake_geometry_image
 from addon.core.octahedral import sphere_to_square
 from addon.core.sequence import sequence_encoder
@@ -146,10 +146,10 @@ def test_a_sequence_stream_with_predicted_positions_decodes_as_it_did(version):
 
 def _layers_decoded_through(unpacker, path, monkeypatch):
     """Decode the golden stream at ``path`` as it did, and list the layers whose blocks went
-    through ``sequence_codec``'s ``unpacker`` (a function of ``blob, count, what, …``)."""
+    through ``int_blocks``'s ``unpacker`` (a function of ``blob, count, what, …``)."""
     layers = []
-    unpack = getattr(sequence_codec, unpacker)
-    monkeypatch.setattr(sequence_codec, unpacker, lambda blob, count, what, *rest: (
+    unpack = getattr(int_blocks, unpacker)
+    monkeypatch.setattr(int_blocks, unpacker, lambda blob, count, what, *rest: (
         layers.append(int(what.split()[1])), unpack(blob, count, what, *rest))[1])
     decoded = sequence_codec.decode_sequence(path.read_bytes())
     np.testing.assert_allclose(decoded.frames, np.load(f"{path}.npz")["frames"], rtol=0, atol=1e-9)

@@ -7,7 +7,7 @@ from datetime import timedelta
 import numpy as np
 import pytest
 
-from addon.core import compress, owv_stream, sequence_codec
+from addon.core import compress, int_blocks, owv_stream, sequence_codec
 from addon.core.owv_stream import OwvError
 from addon.core.sequence_codec import decode_sequence
 from headless.bench import fuzz
@@ -139,15 +139,15 @@ def test_the_unmutated_streams_decode():
     assert compress.decode(stream("mesh")).header.size == 65
     assert len(decode_sequence(stream("sequence")).frames) == 6
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("handles"))][:3] == ["SEQH", "MESH", "HNDL"]
-    assert fuzz.integer_block_kinds(stream("triples")).count(sequence_codec._TRIPLES) >= 1
+    assert fuzz.integer_block_kinds(stream("triples")).count(int_blocks.TRIPLES) >= 1
     assert len(decode_sequence(stream("triples")).frames) == 4
-    assert fuzz.integer_block_kinds(stream("runs")).count(sequence_codec._RUNS) >= 2
+    assert fuzz.integer_block_kinds(stream("runs")).count(int_blocks.RUNS) >= 2
     assert len(decode_sequence(stream("runs")).frames) == 4
-    assert fuzz.integer_block_kinds(stream("learned")).count(sequence_codec._LEARNED_RUNS) >= 2
-    assert any(flags & sequence_codec._POSITIONS and kinds[-1] == sequence_codec._LEARNED_RUNS
+    assert fuzz.integer_block_kinds(stream("learned")).count(int_blocks.LEARNED_RUNS) >= 2
+    assert any(flags & sequence_codec._POSITIONS and kinds[-1] == int_blocks.LEARNED_RUNS
                for flags, kinds in fuzz.layer_block_kinds(stream("learned")))  # against the neighbours' too
     assert len(decode_sequence(stream("learned")).frames) == 8
-    assert [kinds[-1] == sequence_codec._BY_ACTIVITY for _, kinds in fuzz.layer_block_kinds(stream("activity"))] == [
+    assert [kinds[-1] == int_blocks.BY_ACTIVITY for _, kinds in fuzz.layer_block_kinds(stream("activity"))] == [
         False, False, True, True, True, True]
     assert [kind for kind, _, _ in owv_stream.read_chunks(stream("network"))].count("MODL") == 3
     assert len(decode_sequence(stream("network")).frames) == 4
