@@ -1020,7 +1020,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
     start = step_for_psnr(bbox_diagonal(frames[0]), psnr if psnr is not None else 60.0)
     chosen = {"fraction": fractions[0], "schedule": schedules[0]}
     try:
-        best, step = _search_step(lambda s: attempt(s, **chosen), start, 4.0, iterations, psnr is not None)
+        best, step = _search_step(lambda s: attempt(s, **chosen), start, 4.0, iterations, psnr is not None, better)
     except TargetOutOfReach:
         what = f"{psnr} dB" if psnr is not None else f"{bpvf} bpvf"
         raise TargetOutOfReach(f"{what} is out of reach for this sequence") from None
@@ -1036,7 +1036,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
             trial_setting = dict(chosen, **{setting: value})
             try:
                 trial, trial_step = _search_step(lambda s: attempt(s, **trial_setting), step if ladder else start,
-                                                 1.5, iterations, psnr is not None)
+                                                 1.5, iterations, psnr is not None, better)
             except TargetOutOfReach:
                 if ladder:
                     return
@@ -1052,13 +1052,23 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
     return best
 
 
-def _search_step(attempt, good, factor, iterations, on_psnr):
+def _search_step(attempt, good, factor, iterations, on_psnr, better):
     """The step search of :func:`encode_for_target` from ``good``, bracketing within ``factor``;
-    returns the best ``(encoded, step)`` that reaches the target."""
+    returns the stream that ``better`` prefers among the tries that reach the target (psnr and
+    rate are not quite monotone in the step, so the last such try is not always it) and the step
+    the search ended at, which later searches start from."""
     toward_good = 1 / factor if on_psnr else factor  # finer steps raise psnr; coarser ones cut the rate
+    best = None
+
+    def reached(encoded):
+        nonlocal best
+        if best is None or not better(best, encoded):  # ties: the later try, nearer the target
+            best = encoded
+
     for _ in range(8):
-        best, good_margin = attempt(good)
+        encoded, good_margin = attempt(good)
         if good_margin >= 0:
+            reached(encoded)
             break
         good *= toward_good
     else:
@@ -1068,7 +1078,8 @@ def _search_step(attempt, good, factor, iterations, on_psnr):
         encoded, bad_margin = attempt(bad)
         if bad_margin < 0:
             break
-        best, good, good_margin, bad = encoded, bad, bad_margin, bad / toward_good
+        reached(encoded)
+        good, good_margin, bad = bad, bad_margin, bad / toward_good
     close_enough = 0.01 if on_psnr else 0.001
     resolution = np.log(4.0) / 2 ** iterations
     kept, bisect = None, False  # the end the last try kept (Illinois halving); a bisection next
@@ -1082,7 +1093,8 @@ def _search_step(attempt, good, factor, iterations, on_psnr):
         middle = g + share * (b - g)  # where the line through the ends crosses the target
         encoded, margin = attempt(float(np.exp(middle)))
         if margin >= 0:
-            best, g, good_margin, weight_good = encoded, middle, margin, margin
+            reached(encoded)
+            g, good_margin, weight_good = middle, margin, margin
             weight_bad = weight_bad / 2 if kept == "bad" else weight_bad
             kept = "bad"
         else:

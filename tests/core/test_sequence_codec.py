@@ -447,6 +447,31 @@ def test_rate_control_search_by_false_position(sphere, monkeypatch, shape):
         assert len(tries) <= 2 + 10 and crossing / found <= 4.0 ** (2.0 ** -9)
 
 
+def test_rate_control_keeps_the_smallest_stream_of_the_tries_that_reach_the_target(sphere, monkeypatch):
+    """Bytes are not quite monotone in the step: where a finer step happens to give fewer bytes,
+    the search keeps that try, not the last one to reach the target."""
+    from types import SimpleNamespace
+
+    frames = sphere[0][None]
+    crossing = 1.7 * sc.step_for_psnr(bbox_diagonal(frames[0]), 60.0)
+    tries = []
+
+    class Encoder:
+        def encode(self, frames, step, **options):
+            psnr = 60.0 - 20.0 * np.log10(step / crossing)
+            encoded = SimpleNamespace(decoded=psnr, data=bytes(int(100_000 - 1000 * psnr)), step=step,
+                                      dropped_images=False)  # finer steps, fewer bytes
+            tries.append(encoded)
+            return encoded
+
+    monkeypatch.setattr(sc, "sequence_errors", lambda frames, decoded: {"psnr": decoded})
+    found = sc.encode_for_target(Encoder(), frames, psnr=60.0, handle_fractions=(0.01,),
+                                 step_schedules=sc.STEP_SCHEDULES[:1])
+    reaching = [t for t in tries if t.decoded >= 60.0]
+    assert len(reaching) >= 2 and found is min(reaching, key=lambda t: len(t.data))
+    assert found is not reaching[-1]  # the last try to reach the target has more bytes
+
+
 def test_without_motion_past_an_affine_map_both_kinds_of_handles_spread_evenly(sphere):
     V = sphere[0]
     even = sc.choose_handles(V, 0.05)
