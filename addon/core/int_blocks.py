@@ -109,7 +109,7 @@ class LearnedCodes:
     layers of its group coded at the same step, each count plus one so that every symbol has
     a code. Encoder and decoder keep the same counts, so a block in these codes sends no table.
     From version 19 a second set counts the ints sent against the neighbours' apart
-    (:func:`_learned_codes`): cow 30,673 → 30,578 bytes at Draco 8-bit's psnr, cactus 24,339 →
+    (`sequence_codec._learned_codes`): cow 30,673 → 30,578 bytes at Draco 8-bit's psnr, cactus 24,339 →
     24,193 at 10-bit's, under rate control.
 
     A group's residuals keep much the same statistics layer to layer, and a table per block
