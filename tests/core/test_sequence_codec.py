@@ -300,10 +300,22 @@ def test_key_interval_makes_groups_that_decode_on_their_own(sphere, encoder):
     np.testing.assert_array_equal(partial, encoded.decoded[:6])
 
 
-def test_rate_control_reaches_the_psnr_and_keeps_within_the_rate(sphere, encoder):
-    frames = wobble(sphere[0])
+def test_rate_control_reaches_the_psnr_and_keeps_within_the_rate(sphere, encoder, monkeypatch):
+    """At a psnr target the stream kept is the smallest of every try that reached it, over all
+    the handle shares and schedules searched, and a coarser step would not have done."""
+    frames, tries = wobble(sphere[0]), []
+    encode = encoder.encode
+
+    def recorded(frames, step, **options):
+        encoded = encode(frames, step, **options)
+        tries.append((len(encoded.data), sequence_errors(frames, encoded.decoded)["psnr"]))
+        return encoded
+
+    monkeypatch.setattr(encoder, "encode", recorded)
     encoded, report = compress_sequence(encoder, frames, psnr=65.0)
-    assert 65.0 <= report["psnr"] < 67.0
+    monkeypatch.undo()
+    assert report["psnr"] >= 65.0 and len(tries) > 10
+    assert report["bytes"] == min(size for size, psnr in tries if psnr >= 65.0)
     coarser = encoder.encode(frames, encoded.header.step * 1.3)
     assert sequence_errors(frames, coarser.decoded)["psnr"] < 65.0 or len(coarser.data) >= len(encoded.data)
     encoded, report = compress_sequence(encoder, frames, bpvf=12.0)
