@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from . import model_layers, sequence_codec
+from . import model_layers, rate_control, sequence_codec
 from .bake import bake_matrix
 from .close_holes import fill_matrix
 from .metrics import bits_per_vertex_frame, sequence_errors
@@ -45,9 +45,9 @@ def check_frames(frames, n):
 
 
 def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress=None,
-                      handle_fractions=sequence_codec.HANDLE_FRACTIONS, **options):
+                      handle_fractions=rate_control.HANDLE_FRACTIONS, **options):
     """Encode ``frames`` (T, n, 3) for a target ``psnr`` or ``bpvf`` (rate control also picks the
-    handle share of ``handle_fractions``: :func:`sequence_codec.encode_for_target`), or with a
+    handle share of ``handle_fractions``: :func:`rate_control.encode_for_target`), or with a
     fixed vertex ``step`` and the first share.
 
     Returns
@@ -67,8 +67,8 @@ def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress
     if step is not None:  # no target to compare handle shares at: the first one
         encoded = encoder.encode(frames, step, handle_fraction=handle_fractions[0], **options)
     else:
-        encoded = sequence_codec.encode_for_target(encoder, frames, psnr=psnr, bpvf=bpvf,
-                                                   handle_fractions=handle_fractions, **options)
+        encoded = rate_control.encode_for_target(encoder, frames, psnr=psnr, bpvf=bpvf,
+                                                 handle_fractions=handle_fractions, **options)
     T, n = frames.shape[:2]
     errors = sequence_errors(frames, encoded.decoded)
     mesh_bytes = encoded.mesh_bytes
