@@ -31,7 +31,7 @@ def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, hand
     the step, so neither search finds the best step exactly).
 
     In inter mode the search runs for each share of ``handle_fractions`` in turn (ascending,
-    see :func:`handle_ladder`) while the result improves (fewer bytes at a psnr target, a
+    see :func:`sequence_handles.handle_ladder`) while the result improves (fewer bytes at a psnr target, a
     higher psnr within a rate), each from the step the previous one
     found and within a factor of 1.5 of it (5-10 more tries). Streams are compared at the target,
     not at one step: at a given step more handles also raise the psnr (cactus at 1.3e-4:

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from addon.core import sequence_codec
+from addon.core import sequence_codec, sequence_handles
 from addon.core.metrics import bbox_diagonal, bits_per_vertex_frame, sequence_errors
 from addon.core.parameterize import parameterize
 from addon.core.sequence import compress_sequence, sequence_encoder
@@ -70,7 +70,7 @@ def handle_rows(encoder, frames, name, peer, default):
     """Rows comparing the ``default`` result (the handle-share ladder) with 1 % handles and none,
     at the same psnr target."""
     target = default["psnr_target"]
-    one_share = ours_at(encoder, frames, target, handle_fractions=(sequence_codec.HANDLE_FRACTION,))
+    one_share = ours_at(encoder, frames, target, handle_fractions=(sequence_handles.HANDLE_FRACTION,))
     linear = ours_at(encoder, frames, target, handle_fractions=(0.0,))
     return [[name, peer, label, p["bpvf"], p["bpvf_without_mesh"], p["psnr"], p["handle_layers"], p["interpolated_layers"]]
             for label, p in ((f"on (chose {default['handle_percent']:.1f} % of 1–8 %)", default), ("on (1 %)", one_share),
@@ -107,7 +107,7 @@ def speed_rows(args):
     encoder = sequence_encoder(V, F, S, len(V), size=257)
     step = sequence_codec.step_for_psnr(d, 60.0)
     rows = []
-    for label, fraction in (("on (1 %)", sequence_codec.HANDLE_FRACTION), ("off", 0.0)):
+    for label, fraction in (("on (1 %)", sequence_handles.HANDLE_FRACTION), ("off", 0.0)):
         encode = decode = 0.0
         for _ in range(3):  # best of 3: the machine is shared
             started = time.perf_counter()

@@ -6,7 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from addon.core import int_blocks, mesh_chunk, owv_stream, rate_control, varint
+from addon.core import int_blocks, mesh_chunk, owv_stream, varint
+from addon.core import sequence_handles as sh
 from addon.core import sequence_codec as sc
 from addon.core.bake import readback_matrix_uv
 from addon.core.close_holes import close_holes, fill_matrix
@@ -104,20 +105,6 @@ def test_a_pass_without_image_layers_takes_the_intra_layers_the_first_coded_with
     encoded = encoder.encode(frames, 1e-3, key_interval=4)
     assert encoded.dropped_images and encoded.data == plain.data
     assert sorted(k for k, intra in coded if intra) == [0, 4]
-
-
-def test_an_encodes_two_passes_share_the_handle_editors_factorization(sphere):
-    V, F = sphere[0], sphere[1]
-    editors = {}
-    handles = sc.handle_sets(V[None], 0.05)
-    first, second = sc._HandlePredictor(handles, F, editors), sc._HandlePredictor(handles, F, editors)
-    first.prepare(0, V)
-    second.prepare(0, V.copy())
-    assert second.editor is first.editor and len(editors) == 1
-    moved = V * 1.01
-    second.prepare(0, moved)
-    second.prepare(3, moved * 1.01)  # the previous one stays (the other pass may ask for it); older ones go
-    assert len(editors) == 2 and first.editor not in editors.values() and second.editor in editors.values()
 
 
 def test_an_image_layer_in_a_stream_without_positions_is_refused(sphere, encoder):
@@ -397,40 +384,6 @@ def test_a_neighbour_weight_out_of_range_is_refused(sphere, encoder, weight):
 
 
 
-
-
-def test_without_motion_past_an_affine_map_both_kinds_of_handles_spread_evenly(sphere):
-    V = sphere[0]
-    even = sc.choose_handles(V, 0.05)
-    assert len(even) == round(0.05 * len(V)) and np.array_equal(even, np.sort(even))
-    A = np.array([[1.2, 0.1, 0.0], [-0.2, 0.9, 0.3], [0.0, 0.1, 1.1]])
-    for frames in (V[None], np.stack([V, V]), np.stack([V, V @ A.T + [0.3, -1.0, 2.0], 2 * V])):
-        handles = sc.handle_sets(frames, 0.05)
-        np.testing.assert_array_equal(handles["edited"], even)
-        np.testing.assert_array_equal(handles["interpolated"], even)
-    assert sc.handle_sets(V[None], 0.0) is None and sc.handle_sets(V[:40][None], 0.05) is None  # 16 handles > 40 / 4
-
-
-def test_interpolated_layers_handles_go_where_the_motion_is(sphere):
-    """A cap that jiggles on a still sphere: the edited layers' handles stay spread evenly, the
-    interpolated ones' gather on the cap."""
-    V = sphere[0]
-    cap = V[:, 2] > 0.7  # 16 % of the vertices
-    rng = np.random.default_rng(1)
-    jiggle = cap[:, None] * (V[:, 2:] - 0.7)  # fading in from the cap's rim
-    frames = np.stack([V] + [V + 0.05 * jiggle * np.sin(3 * V + rng.normal(size=3)) for _ in range(6)])
-    handles = sc.handle_sets(frames, 0.05)
-    np.testing.assert_array_equal(handles["edited"], sc.choose_handles(V, 0.05))
-    assert cap[handles["edited"]].mean() < 0.2 and cap[handles["interpolated"]].mean() > 0.5  # 5 and 20 of 32
-
-
-def test_handle_ladder_doubles_from_one_percent_up_to_the_most():
-    assert sc.handle_ladder(0.08) == (0.01, 0.02, 0.04, 0.08) == rate_control.HANDLE_FRACTIONS
-    assert sc.handle_ladder(0.03) == (0.01, 0.02, 0.03)
-    assert sc.handle_ladder(0.01) == (0.01,) and sc.handle_ladder(0.005) == (0.005,)
-    assert sc.handle_ladder(0.0) == (0.0,)
-    with pytest.raises(ValueError, match="between 0 and 0.25"):
-        sc.handle_ladder(0.3)
 
 
 def test_report_counts_every_byte(sphere, encoder):
@@ -875,7 +828,7 @@ def test_forged_handle_streams_are_refused(bending, encoder, monkeypatch):
     assert sc.decode_sequence(_rebuilt(data, lambda kind, body: (kind, body))).frames.shape == bending.shape
     with pytest.raises(OwvError, match="no HNDL chunk"):
         sc.decode_sequence(_rebuilt(data, lambda kind, body: None if kind == "HNDL" else (kind, body)))
-    outside = sc._pack_handle_set(np.array([0, 5, len(bending[0])]))
+    outside = sh.pack_handle_set(np.array([0, 5, len(bending[0])]))
     with pytest.raises(OwvError, match="out of range"):
         sc.decode_sequence(_rebuilt(data, lambda kind, body: (kind, outside if kind == "HNDL" else body)))
 
@@ -886,7 +839,7 @@ def test_forged_handle_streams_are_refused(bending, encoder, monkeypatch):
     with pytest.raises(OwvError, match="flags"):
         sc.decode_sequence(_rebuilt(data, fine_inter_layer))
     monkeypatch.setattr(model_layers, "MAX_MODEL_WORK", 1)
-    monkeypatch.setattr(sc._HandlePredictor, "predict", lambda *args: pytest.fail("a solve ran"))
+    monkeypatch.setattr(sh.HandlePredictor, "predict", lambda *args: pytest.fail("a solve ran"))
     with pytest.raises(OwvError, match="vertex solves"):
         sc.decode_sequence(data)
     assert not any(layer.handle_predicted for layer in encoder.encode(bending, 1e-3).layers)
@@ -958,9 +911,9 @@ def test_each_groups_editor_is_factorized_once_ahead_of_its_trials(bending, enco
     frames = np.concatenate([bending, 1.01 * bending])  # group 6's rest layer another one's
     monkeypatch.setenv("OCTAWAVE_THREADS", threads)
     events, built = [], []
-    editor, start, trial = sc.LaplacianEditor, sc.in_background, sc.SequenceEncoder._code_with_handles
-    monkeypatch.setattr(sc, "LaplacianEditor", lambda V, *args: built.append(V[0].copy()) or editor(V, *args))
-    monkeypatch.setattr(sc, "in_background", lambda *call: events.append("factorize") or start(*call))
+    editor, start, trial = sh.LaplacianEditor, sh.in_background, sc.SequenceEncoder._code_with_handles
+    monkeypatch.setattr(sh, "LaplacianEditor", lambda V, *args: built.append(V[0].copy()) or editor(V, *args))
+    monkeypatch.setattr(sh, "in_background", lambda *call: events.append("factorize") or start(*call))
     monkeypatch.setattr(sc.SequenceEncoder, "_code_with_handles",
                         lambda self, k, *args: events.append(k) or trial(self, k, *args))
     encoded = encoder.encode(frames, 1e-3, key_interval=6, image_ratios=())
@@ -975,17 +928,17 @@ def test_each_groups_editor_is_factorized_once_ahead_of_its_trials(bending, enco
 def test_a_stream_with_both_kinds_of_handle_layers_lists_each_kinds_handles(bending, encoder):
     encoded = encoder.encode(bending, 1e-3)
     assert {layer.interpolated for layer in encoded.layers if layer.handle_predicted} == {False, True}
-    handles = sc.handle_sets(bending, sc.HANDLE_FRACTION)
-    edited = sc._pack_handle_set(handles["edited"])
+    handles = sh.handle_sets(bending, sh.HANDLE_FRACTION)
+    edited = sh.pack_handle_set(handles["edited"])
     hndl = next(body for kind, body, _ in owv_stream.read_chunks(encoded.data) if kind == "HNDL")
-    assert hndl == edited + sc._pack_handle_set(handles["interpolated"])
+    assert hndl == edited + sh.pack_handle_set(handles["interpolated"])
     np.testing.assert_array_equal(sc.decode_sequence(encoded.data).frames, encoded.decoded)
     n = len(bending[0])
     for forged, reason in ((hndl + b"\0", "has 1 trailing bytes"), (edited + b"\5" * 2, "too short"),
-                           (edited + sc._pack_handle_set(np.array([], dtype=np.int64)), "lists 0 handles"),
-                           (edited + sc._pack_handle_set(np.array([0, 5, n])), "out of range"),
+                           (edited + sh.pack_handle_set(np.array([], dtype=np.int64)), "lists 0 handles"),
+                           (edited + sh.pack_handle_set(np.array([0, 5, n])), "out of range"),
                            (edited + varint.encode([n + 1, 0]), f"lists {n + 1} vertices"),
-                           (edited + sc._pack_handle_set(np.array([2 ** 40])), "out of range")):
+                           (edited + sh.pack_handle_set(np.array([2 ** 40])), "out of range")):
         with pytest.raises(OwvError, match=reason):
             sc.decode_sequence(_rebuilt(encoded.data, lambda kind, body: (kind, forged if kind == "HNDL" else body)))
 
@@ -997,7 +950,7 @@ def test_a_rest_layer_the_editor_refuses_is_coded_without_handles(bending, encod
     def refuse(*args):
         raise ValueError("the rest mesh has collapsed (zero-area) triangles")
 
-    monkeypatch.setattr(sc, "LaplacianEditor", refuse)
+    monkeypatch.setattr(sh, "LaplacianEditor", refuse)
     encoded = encoder.encode(bending, 1e-3)
     assert all(layer.interpolated for layer in encoded.layers if layer.handle_predicted)  # no layer edited
     monkeypatch.setattr(sc, "HANDLE_KINDS", ("edited",))
@@ -1023,7 +976,7 @@ def test_an_elastic_motion_interpolates_its_handle_offsets(sphere, encoder, monk
     monkeypatch.setattr(sc, "HANDLE_KINDS", ("interpolated",))
     interpolated_only = encoder.encode(frames, 3e-4, handle_fraction=0.1)
     assert sum(layer.interpolated for layer in interpolated_only.layers) >= len(interpolated)
-    monkeypatch.setattr(sc, "LaplacianEditor", lambda *args: pytest.fail("an interpolated layer factorized"))
+    monkeypatch.setattr(sh, "LaplacianEditor", lambda *args: pytest.fail("an interpolated layer factorized"))
     np.testing.assert_array_equal(sc.decode_sequence(interpolated_only.data).frames, interpolated_only.decoded)
     assert np.abs(interpolated_only.decoded - frames).max() <= sc.ERROR_BOUND * 3e-4 + 1e-12
 
