@@ -224,7 +224,7 @@ class OCTAWAVE_OT_compress_sequence(common.SelectedMeshesOperator, jobs.JobOpera
 
     def _prepare(self, context, obj, settings):
         from ..core.sequence import compress_sequence, sequence_encoder
-        from ..core.sequence_codec import handle_ladder
+        from ..core.sequence_handles import handle_ladder
 
         V, F, V_work, F_work = common.surface_arrays(obj, settings.close_holes)
         problem = source_problem(obj, settings.source)
