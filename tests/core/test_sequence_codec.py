@@ -380,12 +380,6 @@ def test_a_neighbour_weight_out_of_range_is_refused(sphere, encoder, weight):
         sc.decode_sequence(_rebuilt(encoded.data, forge))
 
 
-
-
-
-
-
-
 def test_report_counts_every_byte(sphere, encoder):
     frames = wobble(sphere[0])
     encoded, report = compress_sequence(encoder, frames, step=1e-3)
