@@ -71,7 +71,7 @@ import hashlib, sys
 import numpy as np
 sys.path.insert(0, {repo!r})
 from addon.core.parameterize import parameterize
-from addon.core.sequence_codec import _least_squares
+from addon.core.layer_predictor import _least_squares
 from tests.meshdata import load
 V, F = load({mesh!r})
 S, _ = parameterize(V, F)
