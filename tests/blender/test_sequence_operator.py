@@ -72,8 +72,8 @@ def test_bpvf_target_and_intra_mode(cow):
 
 
 def test_writing_on_the_object_replaces_its_frame_keys_only(cow):
-    bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=50.0)
-    bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=50.0)
+    for _ in range(2):  # 1 % handles: one step search (the default climbs to 8 %: 2-3× the encodes)
+        bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=50.0, handle_percent=1.0)
     names = [b.name for b in cow.data.shape_keys.key_blocks]
     assert names[:LAYERS] == ["Basis"] + [f"Frame {k}" for k in range(1, LAYERS)]
     assert names[LAYERS:] == [f"OW Frame {k}" for k in range(LAYERS)]
@@ -135,7 +135,7 @@ def test_poll_asks_for_a_sphere_map(scene):
 
 def test_import_recreates_the_keyed_object(cow, tmp_path):
     path = str(tmp_path / "cow.owv")
-    bpy.ops.octawave.compress_sequence(filepath=path, target_psnr=55.0)
+    bpy.ops.octawave.compress_sequence(filepath=path, target_psnr=55.0, handle_percent=1.0)
     with open(path, "rb") as handle:
         decoded = decode_sequence(handle.read())
     assert bpy.ops.octawave.import_owv(filepath=path) == {"FINISHED"}
@@ -150,7 +150,7 @@ def test_import_recreates_the_keyed_object(cow, tmp_path):
 
 def test_play_sequence_sets_the_timeline_to_the_layers(cow):
     assert not bpy.ops.octawave.play_sequence.poll()
-    bpy.ops.octawave.compress_sequence(target_psnr=50.0)
+    bpy.ops.octawave.compress_sequence(target_psnr=50.0, handle_percent=1.0)
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 100, 300
     assert bpy.ops.octawave.play_sequence.poll()  # the source finds the copy it wrote
@@ -163,7 +163,8 @@ def test_rewriting_frame_keys_keeps_the_artists_key_animation(cow):
     own.value = 0.5
     own.keyframe_insert("value", frame=40)
     for _ in range(2):
-        assert bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=45.0) == {"FINISHED"}
+        assert bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=45.0,
+                                                  handle_percent=1.0) == {"FINISHED"}
     from addon.operators.sequence import _fcurves
 
     paths = [f.data_path for f in _fcurves(cow.data.shape_keys.animation_data.action)]

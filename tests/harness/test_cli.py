@@ -3,6 +3,7 @@
 import json
 import os
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -23,9 +24,11 @@ def harness(*args, timeout=600, env=None):
 def test_help_on_every_command():
     top = harness("--help")
     assert top.returncode == 0 and "info" in top.stdout and "demo" in top.stdout
-    for command in ("info", "parameterize", "bake", "compress", "decode", "deform", "sequence", "export", "batch", "demo",
-                    "render-figures"):
-        result = harness(command, "--help")
+    commands = ("info", "parameterize", "bake", "compress", "decode", "deform", "sequence", "export", "batch", "demo",
+                "render-figures")
+    with ThreadPoolExecutor(max_workers=4) as pool:  # each process mostly starts Blender: a few at a time
+        results = list(pool.map(lambda command: harness(command, "--help"), commands))
+    for command, result in zip(commands, results):
         assert result.returncode == 0 and "--report" in result.stdout, command
 
 

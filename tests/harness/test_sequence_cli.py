@@ -27,7 +27,8 @@ def cow_stream(tmp_path_factory):
     for k in (1, 2, 3, 4, 5, 6, 7, 8, 10):  # 9 missing: numeric order, not a contiguous range
         shutil.copy(data_path("sequences", "elastic-cow", f"{k}.obj"), folder / f"{k}.obj")
     stream, report = root / "cow.owv", root / "cow.json"
-    result = harness("sequence", str(folder), "-o", str(stream), "--psnr", "62", "--report", str(report))
+    result = harness("sequence", str(folder), "-o", str(stream), "--psnr", "62", "--handles", "1",  # one step search
+                     "--report", str(report))
     assert result.returncode == 0, result.stderr
     source = np.stack([read_obj_arrays(str(folder / f"{k}.obj"))[0] for k in (1, 2, 3, 4, 5, 6, 7, 8, 10)])
     return stream, json.loads(report.read_text()), source, root
