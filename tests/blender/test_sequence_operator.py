@@ -72,7 +72,7 @@ def test_bpvf_target_and_intra_mode(cow):
 
 
 def test_writing_on_the_object_replaces_its_frame_keys_only(cow):
-    for _ in range(2):  # 1 % handles: one step search (the default climbs to 8 %: 2-3× the encodes)
+    for _ in range(2):  # up to 1 % handles: one step search (the default climbs to 8 %: about twice the encodes)
         bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=50.0, handle_percent=1.0)
     names = [b.name for b in cow.data.shape_keys.key_blocks]
     assert names[:LAYERS] == ["Basis"] + [f"Frame {k}" for k in range(1, LAYERS)]
