@@ -1,6 +1,6 @@
 """Build the OctaWave extension zips with Blender's own extension tool.
 
-Downloads the scipy and PyWavelets wheels (never numpy: Blender ships it) for each platform
+Downloads the scipy, PyWavelets and threadpoolctl wheels (never numpy: Blender ships it) for each platform
 and Python version, stages ``addon/`` with a manifest that lists them, then runs
 ``blender_ext.py build --split-platforms`` and ``validate`` from the bpy module.
 
@@ -16,7 +16,7 @@ import subprocess
 import sys
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BUNDLED = ("scipy==1.17.1", "PyWavelets==1.9.0")
+BUNDLED = ("scipy==1.17.1", "PyWavelets==1.9.0", "threadpoolctl==3.8.0")
 PYTHONS = ("3.11", "3.13")  # Blender 4.2–5.0, Blender 5.1+
 # Blender platform name -> wheel platform tags pip may pick from, best first.
 PLATFORMS = {

@@ -15,6 +15,7 @@ from . import mesh_chunk, owv_stream, wavelet_codec
 from .bake import readback_matrix_uv
 from .octahedral import check_image_size
 from .owv_stream import OwvError, Reader
+from .threads import one_blas_thread
 
 DEFAULT_KEEP = (2.0, 5.0, 10.0, 20.0)
 DEFAULT_QUANT_BITS = 12
@@ -97,6 +98,7 @@ def quantizer(V, quant_bits):
     return 0.5 * (lo + hi), float(np.linalg.norm(hi - lo)) / 2 ** quant_bits
 
 
+@one_blas_thread
 def encode(V, positions, size, keep=DEFAULT_KEEP, quant_bits=DEFAULT_QUANT_BITS, wavelet=wavelet_codec.WAVELET,
            levels=None, mesh=None, counts=None):
     """Compress a geometry image.
@@ -143,6 +145,7 @@ def encode(V, positions, size, keep=DEFAULT_KEEP, quant_bits=DEFAULT_QUANT_BITS,
     return Encoded(data, ends, header, kept, quant_bits)
 
 
+@one_blas_thread
 def decode(data, layer=None, all_layers=False):
     """Decode a stream (or a prefix of one) to the geometry image of ``layer``.
 

@@ -11,6 +11,7 @@ from scipy.sparse.csgraph import dijkstra
 from .laplacian_editing import LaplacianEditor
 from .metrics import bbox_diagonal
 from .mother_wavelets import FAMILIES
+from .threads import one_blas_thread
 from .wavelet_network import farthest_points, fit_network
 
 MAX_TRAINING_POINTS = 200  # handles beyond this are farthest-point subsampled for training
@@ -41,6 +42,7 @@ class HandleDeformer:
                                the lower editing energy on the last layer
     """
 
+    @one_blas_thread
     def __init__(self, V, F, handles, targets, roi=None, roi_radius=DEFAULT_ROI_RADIUS, units=15,
                  families=FAMILIES, rotation_iterations=3, network=None, start=None):
         started = time.perf_counter()
@@ -92,6 +94,7 @@ class HandleDeformer:
         guide[self.roi] += t * self.prediction
         return guide + self.editor.interpolate(constrained_targets - guide[self.editor.constrained])
 
+    @one_blas_thread
     def layer(self, t):
         """Positions (n, 3) of the layer at ``t`` in [0, 1], and its report."""
         started = time.perf_counter()

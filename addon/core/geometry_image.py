@@ -8,6 +8,7 @@ import numpy as np
 from .bake import bake_matrix, readback_matrix
 from .metrics import vertex_errors
 from .sphere_quality import map_quality
+from .threads import one_blas_thread
 
 
 class BakeError(ValueError):
@@ -50,6 +51,7 @@ class GeometryImage:
         return np.column_stack([(self.positions - self.bbox_min) / extent, np.ones(len(self.positions))]).astype(np.float32)
 
 
+@one_blas_thread
 def bake_geometry_image(V, F, S, size, n_original=None):
     """Bake the surface ``V`` (n, 3), ``F`` (m, 3) through its sphere map ``S`` (n, 3).
 

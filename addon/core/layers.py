@@ -9,6 +9,7 @@ from .metrics import bits_per_vertex, vertex_errors
 from .octahedral import sphere_to_square
 from .remesh import remesh
 from .surface_distance import surface_error
+from .threads import one_blas_thread
 
 TARGET_QUANT_BITS = tuple(range(4, 13))  # quantizers rate control tries when none is given
 
@@ -24,6 +25,7 @@ def _layer_figures(V, F, R, positions, prefix_bytes, size, samples):
     return figures
 
 
+@one_blas_thread
 def compress_surface(V, F, S, size=257, keep=compress.DEFAULT_KEEP, quant_bits=None,
                      self_contained=False, target_bpv=None, target_psnr=None, samples=100_000, n_original=None,
                      wavelet=wavelet_codec.WAVELET, progress=None):

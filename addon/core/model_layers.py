@@ -15,6 +15,7 @@ import numpy as np
 from . import varint
 from .mother_wavelets import FAMILIES
 from .owv_stream import VERSION, OwvError, Reader
+from .threads import one_blas_thread
 from .wavelet_network import MAX_DILATION, MIN_DILATION, WaveletNetwork
 
 
@@ -199,6 +200,7 @@ def read(data, k, n, earlier, version=VERSION):
                        start, network)
 
 
+@one_blas_thread
 def trained(model, rest, faces):
     """``model`` with the network and start its stream stores: trained and chosen on the rest
     layer (n, 3) it deforms, as the deform operator did (the same inputs, so the same network
@@ -213,6 +215,7 @@ def trained(model, rest, faces):
     return replace(model, start=chooser.start, network=network if chooser.start == "network" else None)
 
 
+@one_blas_thread
 def regenerate(model, rest, faces, cache):
     """The layer (n, 3) a model describes, from the decoded ``rest`` layer; ``cache`` (a dict)
     keeps one deformer per deformation so its layers share the setup. A model without a start

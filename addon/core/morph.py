@@ -18,6 +18,7 @@ import numpy as np
 
 from .bake import bake_matrix, readback_matrix
 from .laplacian_editing import LaplacianEditor
+from .threads import one_blas_thread
 from .wavelet_network import fit_network
 
 DEFAULT_SURFACE_WEIGHT = 1.0
@@ -53,6 +54,7 @@ class Morpher:
     features, target_features : (p,) int   corresponding vertices, in the same order
     """
 
+    @one_blas_thread
     def __init__(self, V, F, S, V_target, F_target, S_target, features, target_features, units=15,
                  surface_weight=DEFAULT_SURFACE_WEIGHT, rotation_iterations=5):
         started = time.perf_counter()
@@ -82,6 +84,7 @@ class Morpher:
                                    pull=self.surface_points)
         self.setup_seconds = time.perf_counter() - started
 
+    @one_blas_thread
     def layer(self, t):
         """The layer at ``t`` in [0, 1] and its report (feature alignment error: Σ distances)."""
         X = self.V + t * (self.result - self.V)

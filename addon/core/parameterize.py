@@ -16,6 +16,7 @@ from .distortion_energy import SymmetricDirichlet
 from .hot_spots import SqueezeRelief, relax_hot_spots
 from .sphere_quality import map_quality
 from .spherical_init import initial_embedding
+from .threads import one_blas_thread
 from .topology import vertex_adjacency
 from .trust_region import minimize_on_spheres
 from .validate import MeshRefused, validate_mesh
@@ -36,6 +37,7 @@ def signed_volume(V, F):
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
+@one_blas_thread
 def parameterize(V, F, method="trsp", max_iterations=100, time_limit=None, progress=None, validated=False):
     """Map a closed genus-0 triangle mesh bijectively onto the unit sphere.
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from .metrics import bbox_diagonal, sequence_errors
 from .sequence_codec import STEP_SCHEDULES, WAVELET_RATIOS, step_for_psnr
+from .threads import one_blas_thread
 
 HANDLE_FRACTIONS = (0.01, 0.02, 0.04, 0.08)  # what rate control tries: finer steps pay for more handles
 
@@ -17,6 +18,7 @@ class TargetOutOfReach(ValueError):
     """No vertex step reaches the rate control's target."""
 
 
+@one_blas_thread
 def encode_for_target(encoder, frames, psnr=None, bpvf=None, iterations=10, handle_fractions=HANDLE_FRACTIONS,
                       step_schedules=STEP_SCHEDULES, **options):
     """Search the vertex step for a target ``psnr`` (the smallest stream among the tries

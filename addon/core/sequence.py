@@ -7,8 +7,10 @@ from .bake import bake_matrix
 from .close_holes import fill_matrix
 from .metrics import bits_per_vertex_frame, sequence_errors
 from .octahedral import sphere_to_square
+from .threads import one_blas_thread
 
 
+@one_blas_thread
 def sequence_encoder(V_work, F_work, S, n_user, size=None):
     """The shared parts of a sequence coder for a (possibly hole-closed) working surface.
 
@@ -44,6 +46,7 @@ def check_frames(frames, n):
     return frames
 
 
+@one_blas_thread
 def compress_sequence(encoder, frames, psnr=None, bpvf=None, step=None, progress=None,
                       handle_fractions=rate_control.HANDLE_FRACTIONS, **options):
     """Encode ``frames`` (T, n, 3) for a target ``psnr`` or ``bpvf`` (rate control also picks the

@@ -60,6 +60,7 @@ from .parallelogram import MAX_MAGNITUDE, NeighbourMeans, ParallelogramPredictor
 from .sequence_handles import (HANDLE_FRACTION, HANDLE_KINDS, MAX_HANDLES, HandlePredictor, handle_sets,
                                handles_payload, read_handle_set, solve_budget_problem)
 from .topology import vertex_adjacency
+from .threads import one_blas_thread
 
 MODES = ("intra", "inter")
 DEFAULT_REFERENCES = 8
@@ -288,6 +289,7 @@ class SequenceEncoder:
         start, network = self._trained[key]
         return replace(model, start=start, network=network)
 
+    @one_blas_thread
     def encode(self, frames, step, image_ratios=WAVELET_RATIOS, **options):
         """Code ``frames`` (T, n, 3) with vertex quantizer ``step``; returns EncodedSequence.
 
@@ -683,6 +685,7 @@ def _read_header(payload, version=owv_stream.VERSION):
     return header, lay
 
 
+@one_blas_thread
 def decode_sequence(data, progress=None):
     """Decode a sequence stream (or a prefix that ends at a layer) into every layer present.
 

@@ -4,7 +4,9 @@ Each chunk writes its own slice of preallocated arrays and results come back in 
 order, so every figure is bit-identical whatever the number of threads.
 """
 
+import functools
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 MAX_THREADS = 4  # numpy's per-call overhead holds the GIL; more threads than this stop paying
@@ -13,6 +15,7 @@ CHUNK = 8192  # rows per task: each numpy call runs long enough to hide its over
 
 _pools = {}
 _background = []  # the one worker of :func:`in_background`, made on first use
+_blas = {"lock": threading.Lock(), "depth": 0, "controller": None, "limiter": None}
 
 
 def thread_count():
@@ -79,3 +82,44 @@ def in_background(function, *args):
     if not _background:
         _background.append(ThreadPoolExecutor(1, thread_name_prefix="octawave-background"))
     return _background[0].submit(function, *args)
+
+
+def one_blas_thread(function):
+    """``function`` run with OpenBLAS (numpy's and scipy's copies) on one thread, restored once
+    the outermost such call returns.
+
+    The OctaWave work is many small dense products and factorizations, and OpenBLAS's threads
+    cost more than they give there (armadillo bend on 2 cores: encode 17-23 → 25 layers/s,
+    decode 93-110 → 157 layers/s, half the CPU time); :func:`thread_map` spreads the work that
+    pays instead. And LAPACK's LU and some products round differently on another number of
+    threads, which made rate control's streams depend on the machine's cores."""
+
+    @functools.wraps(function)
+    def limited(*args, **kwargs):
+        with _blas["lock"]:
+            if _blas["depth"] == 0:
+                _blas["limiter"] = _blas_controller().limit(limits=1, user_api="blas")
+            _blas["depth"] += 1
+        try:
+            return function(*args, **kwargs)
+        finally:
+            with _blas["lock"]:
+                _blas["depth"] -= 1
+                if _blas["depth"] == 0:
+                    _blas["limiter"].restore_original_limits()
+                    _blas["limiter"] = None
+
+    return limited
+
+
+def _blas_controller():
+    """threadpoolctl's view of the BLAS libraries, listed once both numpy and scipy are loaded."""
+    if _blas["controller"] is None:
+        import importlib
+
+        from threadpoolctl import ThreadpoolController
+
+        importlib.import_module("scipy.linalg")  # scipy's own OpenBLAS, loaded before the listing
+
+        _blas["controller"] = ThreadpoolController()
+    return _blas["controller"]

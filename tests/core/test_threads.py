@@ -72,12 +72,17 @@ import numpy as np
 sys.path.insert(0, {repo!r})
 from addon.core.parameterize import parameterize
 from addon.core.layer_predictor import _least_squares
+from addon.core.sequence import sequence_encoder
+from addon.core.sequence_codec import decode_sequence
 from tests.meshdata import load
 V, F = load({mesh!r})
 S, _ = parameterize(V, F)
 rng = np.random.default_rng(0)
 fits = [_least_squares(np.asfortranarray(rng.random((5261, p))), rng.random(5261)) for p in range(4, 20)]
-print("digest", hashlib.sha1(S.tobytes() + b"".join(fit.tobytes() for fit in fits)).hexdigest())
+frames = np.stack([V * (1 + 0.1 * k * V[:, 1:2] / np.ptp(V[:, 1])) for k in range(3)])
+encoded = sequence_encoder(V, F, S, len(V), size=65).encode(frames, 1e-3 * np.ptp(V), handle_fraction=0.08)
+print("digest", hashlib.sha1(S.tobytes() + b"".join(fit.tobytes() for fit in fits) + encoded.data).hexdigest())
+print("decoded", hashlib.sha1(encoded.decoded.tobytes() + decode_sequence(encoded.data).frames.tobytes()).hexdigest())
 """
 
 
@@ -92,5 +97,5 @@ def test_results_do_not_depend_on_how_many_threads_blas_has(data, tmp_path):
     for threads in ("1", "2"):
         out = subprocess.run(python_command(str(script)), capture_output=True, text=True, check=True, timeout=120,
                              env={**os.environ, "OPENBLAS_NUM_THREADS": threads, "OCTAWAVE_THREADS": threads}).stdout
-        digests |= {line for line in out.splitlines() if line.startswith("digest ")}  # not a Blender binary's banner
-    assert len(digests) == 1, digests
+        digests |= {line for line in out.splitlines() if line.startswith(("digest ", "decoded "))}  # not a banner
+    assert len(digests) == 2, digests
