@@ -72,8 +72,8 @@ def test_bpvf_target_and_intra_mode(cow):
 
 
 def test_writing_on_the_object_replaces_its_frame_keys_only(cow):
-    for _ in range(2):  # up to 1 % handles: one step search (the default climbs to 8 %: about twice the encodes)
-        bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=50.0, handle_percent=1.0)
+    for _ in range(2):  # intra: the keys are the point here, and its search is the shortest
+        bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=50.0, mode="intra")
     names = [b.name for b in cow.data.shape_keys.key_blocks]
     assert names[:LAYERS] == ["Basis"] + [f"Frame {k}" for k in range(1, LAYERS)]
     assert names[LAYERS:] == [f"OW Frame {k}" for k in range(LAYERS)]
@@ -150,7 +150,7 @@ def test_import_recreates_the_keyed_object(cow, tmp_path):
 
 def test_play_sequence_sets_the_timeline_to_the_layers(cow):
     assert not bpy.ops.octawave.play_sequence.poll()
-    bpy.ops.octawave.compress_sequence(target_psnr=50.0, handle_percent=1.0)
+    bpy.ops.octawave.compress_sequence(target_psnr=50.0, mode="intra")
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 100, 300
     assert bpy.ops.octawave.play_sequence.poll()  # the source finds the copy it wrote
@@ -163,8 +163,7 @@ def test_rewriting_frame_keys_keeps_the_artists_key_animation(cow):
     own.value = 0.5
     own.keyframe_insert("value", frame=40)
     for _ in range(2):
-        assert bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=45.0,
-                                                  handle_percent=1.0) == {"FINISHED"}
+        assert bpy.ops.octawave.compress_sequence(to_copy=False, target_psnr=45.0, mode="intra") == {"FINISHED"}
     from addon.operators.sequence import _fcurves
 
     paths = [f.data_path for f in _fcurves(cow.data.shape_keys.animation_data.action)]
