@@ -44,17 +44,19 @@ chroot "$root" /bin/bash -c "
   blender --version | head -1
   blender --command extension install-file -r user_default -e /work/$(basename "$zip_file") 2>/dev/null | tail -1
   cd /work/octawave
-  # Two Blender processes at once (the machine's two cores), two to three minutes each: the
+  # Two Blender processes at once (the machine's two cores), three to four minutes each: the
   # harness's subprocess tests with the core tests (another numpy than the venvs' 1.26), and
-  # the operator tests with the rest of the harness. Each has its own pytest temporary root;
+  # the operator tests with the rest of the harness and the parameterization's core tests
+  # (stop 51: 270 s and 184 s with those in the first). Each has its own pytest temporary root;
   # their logs are printed in turn.
   run_tests() {
     name=\$1; shift
     blender -b --python-exit-code 1 --python tests/run_in_blender.py -- -q -p no:cacheprovider \
       --basetemp=/tmp/octawave-pytest-\$name \"\$@\" >/tmp/octawave-\$name.log 2>&1
   }
-  run_tests cli tests/harness/test_cli.py tests/core & cli=\$!
-  run_tests operators tests/blender tests/harness --ignore=tests/harness/test_cli.py & operators=\$!
+  run_tests cli tests/harness/test_cli.py tests/core --ignore=tests/core/test_parameterize.py & cli=\$!
+  run_tests operators tests/blender tests/harness tests/core/test_parameterize.py \
+    --ignore=tests/harness/test_cli.py & operators=\$!
   status=0
   wait \$cli || status=1
   wait \$operators || status=1
