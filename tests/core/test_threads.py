@@ -87,10 +87,12 @@ print("decoded", hashlib.sha1(encoded.decoded.tobytes() + decode_sequence(encode
 
 
 def test_results_do_not_depend_on_how_many_threads_blas_has(data, tmp_path):
-    """OpenBLAS splits long dot products and some long matrix-vector reductions over its threads;
-    the parameterization's and the sequence predictor's sums avoid it, so the map and the
-    streams are the same bits on a machine with another number of cores (before: the 5k-vertex
-    head's map differed between one BLAS thread and two)."""
+    """OpenBLAS splits long dot products and some long matrix-vector reductions over its threads,
+    and its LU rounds by thread count; the parameterization's and the sequence predictor's sums
+    avoid the first, and the entry points run it on one thread (``threads.one_blas_thread``), so
+    the map, the streams and the decoded layers are the same bits on a machine with another
+    number of cores (before: the 5k-vertex head's map differed between one BLAS thread and two,
+    and then the interpolated handles' decoded layers)."""
     script = tmp_path / "digest.py"
     script.write_text(BLAS_SCRIPT.format(repo=REPO, mesh=data("meshes", "decimated-max.obj")))
     digests = set()
