@@ -59,8 +59,8 @@ from .owv_stream import OwvError, Reader
 from .parallelogram import MAX_MAGNITUDE, NeighbourMeans, ParallelogramPredictor, coloured_means
 from .sequence_handles import (HANDLE_FRACTION, HANDLE_KINDS, MAX_HANDLES, HandlePredictor, handle_sets,
                                handles_payload, read_handle_set, solve_budget_problem)
-from .topology import vertex_adjacency
 from .threads import one_blas_thread
+from .topology import vertex_adjacency
 
 MODES = ("intra", "inter")
 DEFAULT_REFERENCES = 8

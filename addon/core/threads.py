@@ -120,6 +120,5 @@ def _blas_controller():
         from threadpoolctl import ThreadpoolController
 
         importlib.import_module("scipy.linalg")  # scipy's own OpenBLAS, loaded before the listing
-
         _blas["controller"] = ThreadpoolController()
     return _blas["controller"]

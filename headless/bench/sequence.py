@@ -12,7 +12,7 @@ from addon.core.parameterize import parameterize
 from addon.core.sequence import compress_sequence, sequence_encoder
 
 from .codec import ensure, save_figure, style_axis
-from .data import load
+from .data import decimated, load
 from .gltfpack import gltfpack_point
 from .pca import pca_points
 
@@ -92,9 +92,21 @@ def plot(curves, path):
     return save_figure(figure, path)
 
 
+SPEED_VERTICES = 10_000  # the speed goals' mesh size
+
+
 def speed_rows(args):
-    """Encode and decode rates on the armadillo (14,587 vertices) bent smoothly over 20 layers."""
-    V, F = load(os.path.join(args.data, "meshes", "armadillo.obj"))
+    """Encode and decode rates of a mesh bent smoothly over 20 layers: the armadillo decimated
+    to the goals' 10,000 vertices, and the armadillo itself (14,587), as earlier stops measured."""
+    path = os.path.join(args.data, "meshes", "armadillo.obj")
+    rows = []
+    for label, (V, F) in ((f"armadillo decimated to {SPEED_VERTICES:,}", decimated(path, SPEED_VERTICES)),
+                          ("armadillo", load(path))):
+        rows += _bend_speed(label, V, F)
+    return rows
+
+
+def _bend_speed(label, V, F):
     S, _ = parameterize(V, F)
     centre, d = V.mean(axis=0), bbox_diagonal(V)
     frames = []
@@ -107,7 +119,7 @@ def speed_rows(args):
     encoder = sequence_encoder(V, F, S, len(V), size=257)
     step = sequence_codec.step_for_psnr(d, 60.0)
     rows = []
-    for label, fraction in (("on (1 %)", sequence_handles.HANDLE_FRACTION), ("off", 0.0)):
+    for handles, fraction in (("on (1 %)", sequence_handles.HANDLE_FRACTION), ("off", 0.0)):
         encode = decode = 0.0
         for _ in range(3):  # best of 3: the machine is shared
             started = time.perf_counter()
@@ -118,8 +130,8 @@ def speed_rows(args):
             decode = max(decode, len(frames) / (time.perf_counter() - started))
         handle_layers = sum(layer.handle_predicted for layer in encoded.layers)
         interpolated = sum(layer.interpolated for layer in encoded.layers)
-        rows.append(["257²", len(V), label, handle_layers, interpolated, len(encoded.data), encode, "≥ 20", decode, "≥ 100",
-                     "yes" if encode >= 20 and decode >= 100 else "no"])
+        rows.append([label, len(V), handles, handle_layers, interpolated, len(encoded.data), encode, "≥ 20", decode,
+                     "≥ 100", "yes" if encode >= 20 and decode >= 100 else "no"])
     return rows
 
 
@@ -172,8 +184,9 @@ def run(args):
     path = plot(curves, os.path.join(args.plots, "sequence_rd.png"))
     if path:
         print(f"plot: {path}")
-    tables.append({"title": "Speed after the one-time parameterization (armadillo, 14,587 vertices, bent over 20 layers, 60 dB step, best of 3)",
-                   "columns": ["image", "vertices", "handle prediction", "handle-predicted layers", "of which interpolated", "bytes",
+    tables.append({"title": "Speed after the one-time parameterization (257², bent over 20 layers, 60 dB step, best of 3; "
+                            "the goals are stated for 10k vertices)",
+                   "columns": ["mesh", "vertices", "handle prediction", "handle-predicted layers", "of which interpolated", "bytes",
                                "encode layers/s", "goal", "decode layers/s", "goal", "met"],
                    "rows": speed_rows(args)})
     return tables
