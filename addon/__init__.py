@@ -1,15 +1,22 @@
-"""OctaWave: multi-layer wavelet compression of deforming meshes."""
+"""OctaWave: multi-layer wavelet compression of deforming meshes.
 
-from . import operators, preferences, ui
+The Blender parts are imported by :func:`register`, not here, so that ``addon.core`` (the
+codec, the parameterization, the metrics) imports without bpy: in a plain Python with numpy,
+scipy, PyWavelets and threadpoolctl, and in the harness's commands that need no Blender.
+"""
 
-_modules = (ui.properties, operators, preferences, ui)
+
+def _modules():
+    from . import operators, preferences, ui
+
+    return (ui.properties, operators, preferences, ui)
 
 
 def register():
-    for module in _modules:
+    for module in _modules():
         module.register()
 
 
 def unregister():
-    for module in reversed(_modules):
+    for module in reversed(_modules()):
         module.unregister()

@@ -7,8 +7,8 @@ from types import SimpleNamespace
 import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
 
+from .choices import WAVELETS
 from .operators.bake import IMAGE_SIZES
-from .operators.compress import WAVELETS
 
 PACKAGE = __package__  # "bl_ext.<repository>.octawave" when installed as an extension
 DEFAULTS = SimpleNamespace(image_size="257", wavelet="bior4.4", use_cache=True, cache_directory="")

@@ -134,7 +134,7 @@ def validation_problem(obj, report, close_holes):
 
 def keep_problem(text):
     """Why the kept percentages cannot be parsed, or None."""
-    from ..operators.compress import parse_keep
+    from ..choices import parse_keep
 
     try:
         parse_keep(text)

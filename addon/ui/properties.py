@@ -5,9 +5,10 @@ import json
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
+from ..choices import WAVELETS
 from ..operators.bake import IMAGE_SIZES
 from ..operators.common import PARAMETERIZE_METHODS
-from ..operators.compress import LOD_PREFIX, WAVELETS
+from ..operators.compress import LOD_PREFIX
 from ..operators.deform import MODES as DEFORM_MODES, TARGET_KINDS as DEFORM_TARGETS
 from ..operators.sequence import MODES as SEQUENCE_MODES, SOURCES as SEQUENCE_SOURCES
 
