@@ -24,7 +24,7 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in _commands():
         command = module.add_parser(sub)
-        command.set_defaults(run=module.run)
+        command.set_defaults(run=module.run, blender=getattr(module, "NEEDS_BLENDER", True))
     return parser
 
 
@@ -60,7 +60,13 @@ def main(argv=None):
     except ValueError as bad_setting:
         print(f"octawave {args.command}: refused: {bad_setting}", file=sys.stderr)
         return EXIT_REFUSED
-    scene.ensure_addon()
+    if args.blender:
+        try:
+            scene.ensure_addon()
+        except ImportError as error:  # a Python without bpy, or without what the add-on needs
+            print(f"octawave {args.command}: refused: this command needs Blender ({error}): run it in the .venv "
+                  "that `make demo` sets up, or in Blender (blender -b --python headless/run.py -- …)", file=sys.stderr)
+            return EXIT_REFUSED
     try:
         report = args.run(args)
     except Refused as refused:

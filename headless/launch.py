@@ -7,10 +7,12 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def in_blender_binary():
-    """True inside a Blender executable, False in the bpy module (or a Python without bpy)."""
-    try:
-        import bpy
-    except ImportError:
+    """True inside a Blender executable, False in the bpy module (or a Python without bpy).
+
+    A Blender executable has bpy loaded before any script runs, so a process without it
+    loaded is no Blender executable, and this does not load it (about a second)."""
+    bpy = sys.modules.get("bpy")
+    if bpy is None:
         return False
     binary = bpy.app.binary_path
     return bool(binary) and os.path.basename(binary).lower().startswith("blender")

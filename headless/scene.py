@@ -1,11 +1,13 @@
-"""Bring meshes into the current Blender session and find the add-on's operators."""
+"""Bring meshes into the current Blender session and find the add-on's operators.
+
+bpy is imported in the functions that use it, so the harness parses its arguments and runs the
+commands that need no Blender (``decode``, ``batch``) without loading it (about a second).
+"""
 
 import atexit
 import contextlib
 import os
 import sys
-
-import bpy
 
 from .errors import Refused
 
@@ -15,6 +17,8 @@ AXES_AS_IN_FILE = {"forward_axis": "Y", "up_axis": "Z"}  # Blender's identity ax
 
 def ensure_addon():
     """Register OctaWave from this source tree unless an installed copy is already active."""
+    import bpy
+
     if hasattr(bpy.types, "OCTAWAVE_OT_validate"):
         return
     import addon
@@ -30,6 +34,8 @@ def ensure_addon():
 
 
 def empty_scene():
+    import bpy
+
     bpy.ops.wm.read_homefile(use_empty=True)
 
 
@@ -44,6 +50,8 @@ def load_meshes(path):
     list of bpy.types.Object
         The mesh objects to work on; the first one is active.
     """
+    import bpy
+
     if _checked_suffix(path) == ".blend":
         try:
             bpy.ops.wm.open_mainfile(filepath=path)
@@ -62,6 +70,8 @@ def load_meshes(path):
 
 def import_mesh_file(path):
     """Import a mesh file into the current scene as :func:`load_meshes` does; the new objects."""
+    import bpy
+
     suffix = _checked_suffix(path)
     if suffix == ".blend":
         raise Refused(f"{os.path.basename(path)}: a .blend cannot be added to a scene; give a mesh file")
@@ -97,6 +107,8 @@ def _checked_suffix(path):
 
 def select(objects):
     """Select exactly ``objects`` and make the first one active."""
+    import bpy
+
     for obj in bpy.context.view_layer.objects:
         obj.select_set(False)
     for obj in objects:
@@ -105,6 +117,8 @@ def select(objects):
 
 
 def _import(path, suffix):
+    import bpy
+
     if suffix == ".obj":
         bpy.ops.wm.obj_import(filepath=path, use_split_objects=False, use_split_groups=False,
                               validate_meshes=False, **AXES_AS_IN_FILE)
@@ -157,6 +171,8 @@ def _first_line(error):
 
 def run_operator(operator, **settings):
     """Call ``bpy.ops.octawave.<operator>`` and turn an operator error into :class:`Refused`."""
+    import bpy
+
     try:
         result = getattr(bpy.ops.octawave, operator)(**settings)
     except RuntimeError as error:

@@ -2,12 +2,7 @@
 
 import os
 
-import bpy
-
-from addon.blender import mesh_bridge
 from addon.core.mesh_files import write_obj
-from addon.operators.bake import remesh_name
-from addon.ui.properties import stored_report
 
 from .. import cli, scene
 from ..errors import Refused
@@ -29,6 +24,12 @@ def add_parser(sub):
 
 
 def run(args):
+    import bpy
+
+    from addon.blender import mesh_bridge
+    from addon.operators.bake import remesh_name
+    from addon.ui.properties import stored_report
+
     if args.size not in SIZES:
         raise Refused(f"--size must be one of {', '.join(map(str, SIZES))}, not {args.size}")
     if not args.out.lower().endswith(".exr"):

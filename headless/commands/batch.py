@@ -11,6 +11,7 @@ from ..errors import Refused
 from ..launch import harness_command
 from ..scene import MESH_SUFFIXES
 
+NEEDS_BLENDER = False  # each job runs the harness in a process of its own
 OUTPUT_SUFFIX = {"info": None, "parameterize": ".obj", "bake": ".exr", "compress": ".owv"}
 
 

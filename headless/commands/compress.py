@@ -2,8 +2,7 @@
 
 import os
 
-from addon.operators.compress import WAVELETS, parse_keep
-from addon.ui.properties import stored_report
+from addon.choices import WAVELETS, parse_keep
 
 from .. import cli, scene
 from ..errors import Refused
@@ -34,6 +33,8 @@ def add_parser(sub):
 
 
 def run(args):
+    from addon.ui.properties import stored_report
+
     if args.size not in SIZES:
         raise Refused(f"--size must be one of {', '.join(map(str, SIZES))}, not {args.size}")
     if not args.out.lower().endswith(".owv"):

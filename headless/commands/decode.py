@@ -12,6 +12,7 @@ from addon.core.sequence_codec import decode_sequence, is_sequence_stream
 from ..errors import Refused
 from .. import cli
 
+NEEDS_BLENDER = False  # core decoders only: the harness skips loading bpy (about a second)
 MAX_STREAM = 1 << 31
 
 

@@ -4,7 +4,6 @@ import os
 
 import numpy as np
 
-from addon.ui.properties import stored_report
 
 from .. import cli, scene
 from ..errors import Refused
@@ -61,6 +60,7 @@ def run(args):
     from addon.core.model_layers import MAX_ROTATION_ITERATIONS, MAX_UNITS
     from addon.operators.deform import FEATURES_GROUP, HANDLES_GROUP, MAX_LAYERS, ROI_GROUP
     from addon.operators.parameterize import SPHERE_ATTRIBUTE
+    from addon.ui.properties import stored_report
 
     if (not 1 <= args.layers <= MAX_LAYERS or not 0 <= args.wavelets <= MAX_UNITS
             or not 0 <= args.rotation_iterations <= MAX_ROTATION_ITERATIONS):

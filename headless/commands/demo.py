@@ -2,10 +2,7 @@
 
 import os
 
-from addon.blender import mesh_bridge
 from addon.core.mesh_files import write_obj
-from addon.operators.parameterize import SPHERE_ATTRIBUTE
-from addon.ui.properties import stored_report
 
 from .. import cli, scene
 from . import info
@@ -25,6 +22,10 @@ def add_parser(sub):
 
 def run(args):
     import bpy
+
+    from addon.blender import mesh_bridge
+    from addon.operators.parameterize import SPHERE_ATTRIBUTE
+    from addon.ui.properties import stored_report
 
     os.makedirs(args.out, exist_ok=True)
     out = {name: os.path.join(args.out, name) for name in

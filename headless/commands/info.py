@@ -1,7 +1,5 @@
 """``info MESH``: the validation report of a mesh file."""
 
-from addon.ui.properties import validation_report
-
 from .. import cli, scene
 from ..errors import Refused
 
@@ -27,6 +25,8 @@ def add_parser(sub):
 
 def validate_loaded(objects, close_holes):
     """Run ``octawave.validate`` on the loaded objects; returns one report per object."""
+    from addon.ui.properties import validation_report
+
     scene.run_operator("validate", close_holes=close_holes)
     return [dict(object=obj.name, **validation_report(obj)) for obj in objects]
 

@@ -2,10 +2,7 @@
 
 import os
 
-from addon.blender import mesh_bridge
 from addon.core.mesh_files import write_obj
-from addon.operators.parameterize import SPHERE_ATTRIBUTE
-from addon.ui.properties import stored_report
 
 from .. import cli, scene
 from ..errors import Refused
@@ -26,6 +23,10 @@ def add_parser(sub):
 
 
 def run(args):
+    from addon.blender import mesh_bridge
+    from addon.operators.parameterize import SPHERE_ATTRIBUTE
+    from addon.ui.properties import stored_report
+
     if not args.out.lower().endswith(".obj"):
         raise Refused(f"--out must name an .obj file, not {args.out}")
     if args.iterations < 1:

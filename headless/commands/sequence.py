@@ -3,7 +3,6 @@
 import os
 import re
 
-from addon.ui.properties import stored_report
 
 from .. import cli, scene
 from ..errors import Refused
@@ -84,6 +83,8 @@ def load_folder(folder):
 
 
 def run(args):
+    from addon.ui.properties import stored_report
+
     if not args.out.lower().endswith(".owv"):
         raise Refused(f"--out must name an .owv file, not {args.out}")
     if args.psnr is not None and not 20 <= args.psnr <= 80:

@@ -3,6 +3,8 @@ reading the outputs back with independent readers and Blender's own importers.""
 
 import json
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -10,6 +12,8 @@ from scipy.spatial import cKDTree
 
 from addon.core.mesh_chunk import canonical_faces
 from addon.core.sequence_codec import ERROR_BOUND
+from headless.launch import in_blender_binary
+from tests.conftest import REPO
 from tests.harness.test_cli import harness
 from tests.meshdata import read_obj_arrays
 
@@ -50,6 +54,25 @@ def test_decode_writes_every_layer_in_input_order(cow_stream, tmp_path):
     assert np.abs(V - source).max() <= ERROR_BOUND * report["step"] + 1e-6
     first_faces = read_obj_arrays(str(cow_stream[3] / "frames" / "1.obj"))[1]
     assert all(np.array_equal(canonical_faces(f), canonical_faces(first_faces)) for _, f in frames)
+
+
+@pytest.mark.skipif(in_blender_binary(), reason="a Blender binary's own Python has no numpy to run it with")
+def test_decode_and_the_help_run_where_bpy_cannot_be_imported(cow_stream, tmp_path):
+    without_bpy = "import runpy, sys; sys.modules['bpy'] = None; runpy.run_module('headless', run_name='__main__')"
+    def run(*args):
+        return subprocess.run([sys.executable, "-c", without_bpy, *args], cwd=REPO, capture_output=True, text=True,
+                              timeout=300)
+
+    assert run("--help").returncode == 0
+    result = run("decode", str(cow_stream[0]), "-o", str(tmp_path / "plain"))
+    assert result.returncode == 0, result.stderr
+    assert harness("decode", str(cow_stream[0]), "-o", str(tmp_path / "harness")).returncode == 0
+    names = sorted(p.name for p in (tmp_path / "harness").iterdir())
+    assert len(names) == 9 and names == sorted(p.name for p in (tmp_path / "plain").iterdir())
+    assert all((tmp_path / "plain" / n).read_bytes() == (tmp_path / "harness" / n).read_bytes() for n in names)
+    needs_blender = run("info", "mesh.obj")  # the commands that need Blender say so, in one line
+    assert needs_blender.returncode == 2 and needs_blender.stderr.count("\n") == 1
+    assert needs_blender.stderr.startswith("octawave info: refused: this command needs Blender (import of bpy halted")
 
 
 def test_decode_refuses_an_obj_name_for_a_sequence(cow_stream, tmp_path):
