@@ -4,7 +4,6 @@ import os
 
 import numpy as np
 
-
 from .. import cli, scene
 from ..errors import Refused
 

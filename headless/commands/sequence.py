@@ -3,7 +3,6 @@
 import os
 import re
 
-
 from .. import cli, scene
 from ..errors import Refused
 
