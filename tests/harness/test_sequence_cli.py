@@ -59,6 +59,7 @@ def test_decode_writes_every_layer_in_input_order(cow_stream, tmp_path):
 @pytest.mark.skipif(in_blender_binary(), reason="a Blender binary's own Python has no numpy to run it with")
 def test_decode_and_the_help_run_where_bpy_cannot_be_imported(cow_stream, tmp_path):
     without_bpy = "import runpy, sys; sys.modules['bpy'] = None; runpy.run_module('headless', run_name='__main__')"
+
     def run(*args):
         return subprocess.run([sys.executable, "-c", without_bpy, *args], cwd=REPO, capture_output=True, text=True,
                               timeout=300)
